@@ -1,0 +1,19 @@
+// drydem host: the subcommands. Each takes the arguments after its own name.
+#pragma once
+
+namespace drydem {
+
+// Exit codes of every command (docs/cli.md).
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitIo = 1,          // output folder or file could not be written
+  kExitConfig = 2,      // bad configuration or command line; nothing was written
+  kExitNonFinite = 3,   // the state stopped being finite; last good frame kept
+};
+
+int run_main(int argc, char** argv);
+int info_main(int argc, char** argv);
+// Number of offload devices the OpenMP runtime sees (kernels/device_memory.cpp).
+int offload_device_count();
+
+}  // namespace drydem

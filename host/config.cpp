@@ -1,0 +1,176 @@
+#include "config.hpp"
+#include <cmath>
+#include <sstream>
+
+namespace drydem {
+namespace {
+
+CLI::Validator number_check(const char* what, bool (*ok)(double)) {
+  return CLI::Validator(
+      [what, ok](std::string& s) -> std::string {
+        double v = 0;
+        try {
+          std::size_t pos = 0;
+          v = std::stod(s, &pos);
+          if (pos != s.size()) return "expected a number, got '" + s + "'";
+        } catch (...) {
+          return "expected a number, got '" + s + "'";
+        }
+        if (!std::isfinite(v) || !ok(v)) return std::string("must be ") + what + ", got " + s;
+        return std::string();
+      },
+      what);
+}
+const CLI::Validator kPositive = number_check("> 0", [](double v) { return v > 0; });
+const CLI::Validator kNonNegative = number_check(">= 0", [](double v) { return v >= 0; });
+const CLI::Validator kFinite = number_check("finite", [](double) { return true; });
+const CLI::Validator kFraction = number_check("in [0, 1]", [](double v) { return v >= 0 && v <= 1; });
+const CLI::Validator kPoisson = number_check("in [0, 0.5)", [](double v) { return v >= 0 && v < 0.5; });
+const CLI::Validator kAtLeastOne = number_check(">= 1", [](double v) { return v >= 1; });
+
+}  // namespace
+
+std::vector<CLI::ConfigItem> FlatToml::from_config(std::istream& input) const {
+  std::vector<CLI::ConfigItem> out;
+  for (auto& item : CLI::ConfigTOML::from_config(input)) {
+    if (item.name == "++" || item.name == "--") continue;   // section markers
+    std::string full;
+    for (const auto& p : item.parents) full += p + ".";
+    item.name = full + item.name;
+    item.parents.clear();
+    out.push_back(std::move(item));
+  }
+  return out;
+}
+
+void add_config_options(CLI::App& app, Config& c) {
+  app.config_formatter(std::make_shared<FlatToml>());
+  app.allow_config_extras(false);
+  auto opt = [&](const char* name, auto& var, const char* help) {
+    return app.add_option(name, var, help)->capture_default_str();
+  };
+  auto flag = [&](const char* name, bool& var, const char* help) {
+    return app.add_option(name, var, help)->capture_default_str();
+  };
+  opt("--scene.kind", c.scene_kind, "scene source: file (a CSV of particles) or lattice")
+      ->check(CLI::IsMember({"file", "lattice"}));
+  opt("--scene.file", c.scene_file, "CSV of particles: id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius (SI)");
+  opt("--scene.tile_x", c.tile_x, "copies of a periodic file scene along x")->check(kAtLeastOne);
+  opt("--scene.tile_y", c.tile_y, "copies of a periodic file scene along y")->check(kAtLeastOne);
+  opt("--scene.max_z", c.max_z, "keep only particles with z below this, m (0: all)")->check(kNonNegative);
+  opt("--scene.lattice_nx", c.lattice_nx, "lattice spheres along x")->check(kAtLeastOne);
+  opt("--scene.lattice_ny", c.lattice_ny, "lattice spheres along y")->check(kAtLeastOne);
+  opt("--scene.lattice_nz", c.lattice_nz, "lattice layers along z")->check(kAtLeastOne);
+  opt("--scene.lattice_spacing", c.lattice_spacing, "lattice spacing, m")->check(kPositive);
+  opt("--scene.lattice_radius", c.lattice_radius, "sphere radius, m")->check(kPositive);
+  opt("--scene.lattice_z0", c.lattice_z0, "height of the lowest layer, m")->check(kFinite);
+  opt("--scene.lattice_jitter", c.lattice_jitter, "random offset, fraction of the spacing")->check(kFraction);
+  opt("--scene.lattice_speed", c.lattice_speed, "random initial velocity scale, m/s")->check(kNonNegative);
+  opt("--box.lx", c.lx, "periodic box length along x, m")->check(kPositive);
+  opt("--box.ly", c.ly, "periodic box length along y, m")->check(kPositive);
+  flag("--box.periodic", c.periodic, "periodic in x and y");
+  opt("--material.density", c.density, "particle density, kg/m^3")->check(kPositive);
+  opt("--material.youngs_modulus", c.youngs_modulus, "Young's modulus E, Pa")->check(kPositive);
+  opt("--material.poisson_ratio", c.poisson_ratio, "Poisson's ratio nu")->check(kPoisson);
+  opt("--material.contact_viscosity", c.contact_viscosity, "normal contact viscosity eta_eff, Pa s")->check(kNonNegative);
+  opt("--material.friction", c.friction, "Coulomb sliding friction coefficient mu")->check(kNonNegative);
+  opt("--material.rolling_friction", c.rolling_friction, "rolling friction lever arm mu_roll, m")->check(kNonNegative);
+  flag("--bridge.enabled", c.bridge_enabled, "Richefeu liquid bridges between dried particles");
+  opt("--bridge.volume", c.bridge_volume, "liquid bridge volume V_b, m^3")->check(kNonNegative);
+  opt("--bridge.surface_tension", c.surface_tension, "liquid-vapour surface tension gamma, N/m")->check(kNonNegative);
+  opt("--bridge.contact_angle", c.contact_angle, "contact angle theta_s, rad")
+      ->check(number_check("in [0, pi/2]", [](double v) { return v >= 0 && v <= 1.5707963267948966; }));
+  flag("--bridge.needs_contact", c.bridge_needs_contact, "a bridge forms only at contact (else: the printed law, no history)");
+  flag("--fluid.drag", c.drag, "Stokes drag of the background fluid");
+  opt("--fluid.viscosity_water", c.viscosity_water, "drag viscosity below the drying front, Pa s")->check(kNonNegative);
+  opt("--fluid.viscosity_air", c.viscosity_air, "drag viscosity above the drying front, Pa s")->check(kNonNegative);
+  opt("--fluid.medium", c.medium, "medium everywhere when drying is off: water or air")
+      ->check(CLI::IsMember({"water", "air"}));
+  flag("--gravity.enabled", c.gravity, "gravity");
+  opt("--gravity.gx", c.gx, "gravity x, m/s^2")->check(kFinite);
+  opt("--gravity.gy", c.gy, "gravity y, m/s^2")->check(kFinite);
+  opt("--gravity.gz", c.gz, "gravity z, m/s^2")->check(kFinite);
+  flag("--wall.enabled", c.wall, "printing plate at z = 0");
+  flag("--drying.enabled", c.drying, "drying front moving down from the top");
+  opt("--drying.front_speed", c.front_speed, "drying front speed, m/s")->check(kNonNegative);
+  opt("--drying.front_start", c.front_start, "front height at t = 0, m (negative: top of the particles)")->check(kFinite);
+  opt("--time.dt", c.dt_fixed, "fixed time step, s (0: adaptive)")->check(kNonNegative);
+  opt("--time.safety", c.safety, "adaptive step as a fraction of the contact period")
+      ->check(number_check("in (0, 1]", [](double v) { return v > 0 && v <= 1; }));
+  opt("--time.dt_max", c.dt_max, "ceiling of the adaptive step, s")->check(kPositive);
+  flag("--time.paper_rule", c.paper_rule, "include the paper's dt = sqrt(min R / |a_max|)");
+  opt("--neighbor.skin", c.skin, "Verlet skin, m")->check(kPositive);
+  opt("--neighbor.max_neighbors", c.max_neighbors, "initial neighbour slots per particle")->check(kAtLeastOne);
+  opt("--run.max_time", c.max_time, "simulated time to run, s")->check(kPositive);
+  opt("--run.max_steps", c.max_steps, "step limit (0: none)")->check(kNonNegative);
+  opt("--run.threads", c.threads, "OpenMP threads (0: default)")->check(kNonNegative);
+  flag("--run.progress", c.progress, "progress line when stderr is a terminal");
+  opt("--output.frame_interval", c.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);
+  opt("--output.series_interval", c.series_interval, "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
+}
+
+void validate(const Config& c) {
+  if (c.scene_kind == "file" && c.scene_file.empty())
+    throw ConfigError("scene.file: required when scene.kind = \"file\"");
+  if (c.scene_kind != "file" && (c.tile_x != 1 || c.tile_y != 1))
+    throw ConfigError("scene.tile_x/tile_y: only a file scene can be tiled");
+  if (c.scene_kind == "lattice") {
+    if (2 * c.lattice_radius > c.lattice_spacing * 1.5)
+      throw ConfigError("scene.lattice_radius: spheres of this radius overlap by more than a third at scene.lattice_spacing");
+  }
+  if (c.scene_kind == "lattice" && c.periodic &&
+      (c.lattice_nx * c.lattice_spacing > c.lx * (1 + 1e-9) || c.lattice_ny * c.lattice_spacing > c.ly * (1 + 1e-9)))
+    throw ConfigError("scene.lattice_nx/ny: the lattice (" + std::to_string(c.lattice_nx * c.lattice_spacing) + " x " +
+                      std::to_string(c.lattice_ny * c.lattice_spacing) + " m) does not fit the box (box.lx, box.ly)");
+  if (c.bridge_needs_contact && !c.bridge_enabled)
+    throw ConfigError("bridge.needs_contact: set, but bridge.enabled is false");
+}
+
+ContactParams contact_params(const Config& c) {
+  ContactParams p;
+  p.E_eff = Real(c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio));
+  p.G_eff = Real(c.youngs_modulus / (2 * (1 + c.poisson_ratio)));
+  p.eta_contact = Real(c.contact_viscosity);
+  p.mu_coulomb = Real(c.friction);
+  p.mu_roll = Real(c.rolling_friction);
+  p.bridge_volume = Real(c.bridge_volume);
+  p.kappa = Real(2 * M_PI * c.surface_tension * std::cos(c.contact_angle));
+  p.d_rupt = Real((1 + c.contact_angle / 2) * std::cbrt(c.bridge_volume));
+  p.bridge_needs_contact = c.bridge_needs_contact;
+  return p;
+}
+
+Features features(const Config& c) {
+  Features f;
+  f.friction = c.friction > 0;
+  f.rolling = c.rolling_friction > 0;
+  // Bridges need dried particles: a drying front, or air everywhere.
+  f.bridges = c.bridge_enabled && c.bridge_volume > 0 && c.surface_tension > 0 &&
+              (c.drying || c.medium == "air");
+  f.wall = c.wall;
+  f.gravity = c.gravity && (c.gx != 0 || c.gy != 0 || c.gz != 0);
+  f.drag = c.drag;
+  return f;
+}
+
+std::string resolved_toml(const CLI::App& app) {
+  // Written by hand: CLI11's writer would emit dotted names with --config itself.
+  std::ostringstream os;
+  std::string section;
+  for (const CLI::Option* o : app.get_options()) {
+    const std::string& name = o->get_lnames().empty() ? std::string() : o->get_lnames().front();
+    const auto dot = name.find('.');
+    if (dot == std::string::npos) continue;
+    const std::string sec = name.substr(0, dot), key = name.substr(dot + 1);
+    if (sec != section) {
+      os << (section.empty() ? "" : "\n") << "[" << sec << "]\n";
+      section = sec;
+    }
+    std::string v = o->count() ? o->results().back() : o->get_default_str();
+    const bool quoted = o->get_type_name() == "TEXT";
+    os << key << " = " << (quoted ? "\"" + v + "\"" : v) << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace drydem

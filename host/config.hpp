@@ -1,0 +1,94 @@
+// drydem host: the run configuration. Every field is a TOML key `section.key` and the
+// command-line option `--section.key`; docs/config.md lists them with units.
+#pragma once
+#include <stdexcept>
+#include <string>
+#include <vector>
+#include <CLI/CLI.hpp>
+#include "drydem/params.hpp"
+
+namespace drydem {
+
+// A configuration that cannot run: reported with exit code 2 before anything is written.
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Config {
+  std::string config_file;
+  // [scene]
+  std::string scene_kind = "file";   // "file" or "lattice"
+  std::string scene_file;            // CSV of particles (scene.kind = "file")
+  int tile_x = 1, tile_y = 1;        // replicate a periodic file scene
+  double max_z = 0;                  // keep particles with z below (m); 0 keeps all
+  int lattice_nx = 8, lattice_ny = 10, lattice_nz = 10;
+  double lattice_spacing = 0.6e-6;   // m
+  double lattice_radius = 0.25e-6;   // m
+  double lattice_z0 = 0.5e-6;        // height of the lowest layer's centres, m
+  double lattice_jitter = 0.05;      // random offset, fraction of the spacing
+  double lattice_speed = 0.0;        // random initial speed scale, m/s
+  // [box]
+  double lx = 18e-6, ly = 25e-6;     // m
+  bool periodic = true;
+  // [material]
+  double density = 4000;             // kg/m^3
+  double youngs_modulus = 1e7;       // Pa
+  double poisson_ratio = 0.25;
+  double contact_viscosity = 0.1;    // Pa s
+  double friction = 0.2;             // Coulomb coefficient
+  double rolling_friction = 0.3e-3;  // lever arm, m
+  // [bridge]
+  bool bridge_enabled = true;
+  double bridge_volume = 1e-20;      // m^3
+  double surface_tension = 0.072;    // N/m
+  double contact_angle = 0.0;        // rad
+  bool bridge_needs_contact = false;
+  // [fluid]
+  bool drag = true;
+  double viscosity_water = 1e-3;     // Pa s
+  double viscosity_air = 2e-5;       // Pa s
+  std::string medium = "water";      // medium everywhere when drying is off: water or air
+  // [gravity]
+  bool gravity = true;
+  double gx = 0, gy = 0, gz = -9.81; // m/s^2
+  // [wall]
+  bool wall = true;
+  // [drying]
+  bool drying = false;
+  double front_speed = 500e-6;       // m/s
+  double front_start = -1;           // m; negative: the top of the particles at t = 0
+  // [time]
+  double dt_fixed = 0;               // s; > 0 fixes the step
+  double safety = 0.02;              // fraction of the contact oscillation period
+  double dt_max = 1e-7;              // s, ceiling of the adaptive step
+  bool paper_rule = true;            // include dt = sqrt(min R / |a_max|)
+  // [neighbor]
+  double skin = 5e-8;                // m
+  int max_neighbors = 32;            // initial slots per particle (grown on overflow)
+  // [run]
+  double max_time = 1e-5;            // s of simulated time
+  long long max_steps = 0;           // 0: no step limit
+  int threads = 0;                   // OpenMP threads, 0: the runtime's default
+  bool progress = true;              // progress line on a terminal
+  // [output]
+  double frame_interval = 0;         // s between frames; 0: first and last only
+  double series_interval = 0;        // s between series samples; 0: every 100 steps
+};
+
+// Registers every key on app (used by `run` and `info --scene`).
+void add_config_options(CLI::App& app, Config& cfg);
+// Cross-key checks after parsing; throws ConfigError.
+void validate(const Config& cfg);
+// Physics parameters and feature switches derived from the configuration.
+ContactParams contact_params(const Config& cfg);
+Features features(const Config& cfg);
+// The TOML text of every key with its value (saved with each run).
+std::string resolved_toml(const CLI::App& app);
+
+// CLI11's TOML reader with [section] key = v flattened to the option --section.key.
+class FlatToml : public CLI::ConfigTOML {
+ public:
+  std::vector<CLI::ConfigItem> from_config(std::istream& input) const override;
+};
+
+}  // namespace drydem

@@ -1,0 +1,265 @@
+#include "engine.hpp"
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include "contact_bridge.hpp"
+
+namespace drydem {
+
+namespace {
+constexpr double kPiD = 3.14159265358979323846;
+// Front positions that mean "everything wet" / "everything dry" in either precision.
+constexpr double kFar = 1e30;
+constexpr Index kScanBlocks = 256;
+}  // namespace
+
+const char* dt_bound_name(DtBound b) {
+  switch (b) {
+    case DtBound::Fixed: return "fixed";
+    case DtBound::Paper: return "paper";
+    case DtBound::Contact: return "contact";
+    case DtBound::Damping: return "damping";
+    case DtBound::Ceiling: return "ceiling";
+    default: return "?";
+  }
+}
+
+void NeighborList::allocate(Index n, Index max_nb) {
+  n_ = n;
+  max_nb_ = max_nb;
+  const auto slots = static_cast<std::size_t>(n) * static_cast<std::size_t>(max_nb);
+  nbr.assign(slots, 0);
+  count.assign(static_cast<std::size_t>(n), 0);
+  zx.assign(slots, 0); zy.assign(slots, 0); zz.assign(slots, 0);
+  flag.assign(slots, 0);
+}
+
+NeighborView NeighborList::view() const {
+  NeighborView v;
+  v.n = n_; v.max_nb = max_nb_;
+  v.nbr = nbr.device(); v.count = count.device();
+  v.zx = zx.device(); v.zy = zy.device(); v.zz = zz.device();
+  v.flag = flag.device();
+  return v;
+}
+
+Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
+  feat_ = drydem::features(cfg);
+  cp_ = contact_params(cfg);
+  box_.lx = Real(cfg.lx); box_.ly = Real(cfg.ly);
+  box_.periodic_x = box_.periodic_y = cfg.periodic;
+  const Index n = static_cast<Index>(sc.size());
+  store_.resize(n);
+  rmin_ = std::numeric_limits<double>::max();
+  rmax_ = 0;
+  double ztop = -std::numeric_limits<double>::max();
+  for (Index i = 0; i < n; ++i) {
+    const double R = sc.radius[i];
+    const double m = 4.0 / 3.0 * kPiD * cfg.density * R * R * R;
+    store_.x[i] = Real(sc.x[i]); store_.y[i] = Real(sc.y[i]); store_.z[i] = Real(sc.z[i]);
+    store_.vx[i] = Real(sc.vx[i]); store_.vy[i] = Real(sc.vy[i]); store_.vz[i] = Real(sc.vz[i]);
+    store_.wx[i] = Real(sc.wx[i]); store_.wy[i] = Real(sc.wy[i]); store_.wz[i] = Real(sc.wz[i]);
+    store_.radius[i] = Real(R);
+    store_.inv_mass[i] = Real(1.0 / m);
+    store_.inv_inertia[i] = Real(1.0 / (0.4 * m * R * R));
+    store_.id[i] = sc.id[i];
+    store_.body[i] = sc.body[i];
+    if (cfg.periodic) {   // wrap into the box
+      store_.x[i] = Real(sc.x[i] - cfg.lx * std::floor(sc.x[i] / cfg.lx));
+      store_.y[i] = Real(sc.y[i] - cfg.ly * std::floor(sc.y[i] / cfg.ly));
+      if (store_.x[i] >= Real(cfg.lx)) store_.x[i] = 0;
+      if (store_.y[i] >= Real(cfg.ly)) store_.y[i] = 0;
+    }
+    rmin_ = std::min(rmin_, R);
+    rmax_ = std::max(rmax_, R);
+    ztop = std::max(ztop, sc.z[i] + R);
+  }
+  mmin_ = 4.0 / 3.0 * kPiD * cfg.density * rmin_ * rmin_ * rmin_;
+  extra_cut_ = feat_.bridges ? double(cp_.d_rupt) : 0.0;
+  front_start_ = cfg.front_start >= 0 ? cfg.front_start : ztop;
+  const double reach = 2 * rmax_ + extra_cut_ + cfg.skin;
+  if (cfg.periodic && (cfg.lx < 2 * reach || cfg.ly < 2 * reach))
+    throw ConfigError("box.lx/box.ly: the periodic box must be at least twice the neighbour reach (" +
+                      std::to_string(2 * reach) + " m: two diameters + bridge rupture distance + skin)");
+  store_.push_all();
+  nl_.allocate(n, cfg.max_neighbors);
+  nl_old_.allocate(n, 1);
+  block_sums_.assign(kScanBlocks, 0);
+  rebuild();
+  compute_forces();
+  choose_dt();
+}
+
+double Engine::front_z() const {
+  if (cfg_.drying) return std::max(0.0, front_start_ - cfg_.front_speed * time_);
+  return cfg_.medium == "air" ? -kFar : kFar;
+}
+
+StepParams Engine::step_params() const {
+  StepParams s;
+  s.dt = Real(dt_);
+  s.front_z = Real(front_z());
+  s.gx = Real(cfg_.gx); s.gy = Real(cfg_.gy); s.gz = Real(cfg_.gz);
+  s.eta_wet = Real(cfg_.viscosity_water);
+  s.eta_dry = Real(cfg_.viscosity_air);
+  return s;
+}
+
+void Engine::rebuild() {
+  const Index n = store_.size();
+  const ParticleView pv = store_.view();
+  Real zlo_r = 0, zhi_r = 0;
+  z_range(pv, &zlo_r, &zhi_r);
+  const double zlo = zlo_r, zhi = zhi_r;
+  const double cell = 2 * rmax_ + extra_cut_ + cfg_.skin;
+  CellGrid g;
+  if (cfg_.periodic) {
+    g.nx = std::max<Index>(1, Index(cfg_.lx / cell));
+    g.ny = std::max<Index>(1, Index(cfg_.ly / cell));
+    g.cx = Real(cfg_.lx / g.nx);
+    g.cy = Real(cfg_.ly / g.ny);
+  } else {
+    g.nx = g.ny = 1;
+    g.cx = g.cy = Real(std::numeric_limits<float>::max());
+  }
+  g.nz = std::max<Index>(1, Index((zhi - zlo) / cell) + 1);
+  g.cz = Real(cell);
+  g.zlo = Real(zlo);
+  grid_ = g;
+  const Index nc = g.cells();
+  if (cell_count_.size() < static_cast<std::size_t>(nc)) {
+    cell_count_.assign(nc, 0);
+    cursor_.assign(nc, 0);
+    cell_start_.assign(static_cast<std::size_t>(nc) + 1, 0);
+  }
+  if (cell_.size() != static_cast<std::size_t>(n)) {
+    cell_.assign(n, 0);
+    order_.assign(n, 0);
+  }
+  cell_sort(pv, g, cell_.device(), cell_count_.device(), cell_start_.device(), cursor_.device(),
+            order_.device(), block_sums_.device(), kScanBlocks);
+  store_.reorder(order_.device());
+  // The current list becomes the old one (indices before the reorder).
+  std::swap(nl_, nl_old_);
+  if (nl_.max_nb() < nl_old_.max_nb() || nl_.n() != n) nl_.allocate(n, std::max(nl_old_.max_nb(), Index(cfg_.max_neighbors)));
+  for (;;) {
+    const Index need = neighbor_build(store_.view(), g, box_, cell_start_.device(), nl_.view(),
+                                      Real(cfg_.skin), Real(extra_cut_));
+    if (need <= nl_.max_nb()) break;
+    nl_.allocate(n, need + need / 4 + 4);   // overflow: grow and build again
+  }
+  carry_history(nl_.view(), nl_old_.view(), order_.device());
+  ++rebuilds_;
+}
+
+void Engine::compute_forces() {
+  StepParams s = step_params();
+  s.dt = 0;   // an evaluation, not a step: springs keep their length
+  pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s);
+}
+
+void Engine::choose_dt() {
+  if (cfg_.dt_fixed > 0) {
+    dt_ = cfg_.dt_fixed;
+    last_bound_ = DtBound::Fixed;
+    return;
+  }
+  double best = cfg_.dt_max;
+  DtBound which = DtBound::Ceiling;
+  if (cfg_.paper_rule && kick_.a_max > 0) {
+    const double d = std::sqrt(rmin_ / kick_.a_max);
+    if (d < best) { best = d; which = DtBound::Paper; }
+  }
+  // Contact bound: the stiffest contact the next step can see, from the largest current
+  // overlap, the overlap of a head-on impact at twice the fastest speed, and a floor.
+  const double E_eff = cp_.E_eff, G_eff = cp_.G_eff;
+  const double Reff = 0.5 * rmin_, meff = 0.5 * mmin_;
+  const double vrel = 2 * kick_.v_max;
+  const double h_imp = std::pow(15.0 * meff * vrel * vrel / (16.0 * E_eff * std::sqrt(Reff)), 0.4);
+  const double h_ref = std::max({double(pair_.max_overlap_ratio) * rmin_, h_imp, 1e-3 * rmin_});
+  // Tangential springs also drive rotation: effective inverse mass (1 + R^2 m / I) / m = 3.5 / m.
+  double k = std::max(E_eff * std::sqrt(Reff * h_ref), 3.5 * (8.0 / 3.0) * G_eff * std::sqrt(Reff * h_ref));
+  if (feat_.bridges) {
+    const double lambda = bridge_lambda(Real(rmin_), Real(rmin_), cp_.bridge_volume);
+    if (lambda > 0) k += cp_.kappa * rmin_ / lambda;
+  }
+  const double period = 2 * kPiD * std::sqrt(meff / k);
+  const double d_contact = cfg_.safety * period;
+  if (d_contact < best) { best = d_contact; which = DtBound::Contact; }
+  const double c = cp_.eta_contact * std::sqrt(Reff * h_ref);
+  if (c > 0) {
+    // Explicit damping is stable for c dt / m < 2; keep a margin scaled with the safety.
+    const double d_damp = 25 * cfg_.safety * meff / c;
+    if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
+  }
+  dt_ = best;
+  last_bound_ = which;
+}
+
+void Engine::step() {
+  const StepParams s0 = step_params();
+  const Real disp2 = kick_drift(feat_, store_.view(), box_, s0);
+  time_ += dt_;
+  if (!(disp2 <= Real(0.25 * cfg_.skin * cfg_.skin))) rebuild();   // NaN also rebuilds, then fails below
+  const StepParams s1 = step_params();   // the front at the new time
+  pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s1);
+  kick_ = kick(feat_, store_.view(), s1);
+  ++steps_;
+  ++bound_counts_[static_cast<int>(last_bound_)];
+  if (kick_.nonfinite > 0) check_finite();
+  choose_dt();
+}
+
+void Engine::check_finite() {
+  store_.pull_all();
+  const Index n = store_.size();
+  for (Index i = 0; i < n; ++i) {
+    const double v[] = {store_.x[i], store_.y[i], store_.z[i], store_.vx[i], store_.vy[i], store_.vz[i],
+                        store_.wx[i], store_.wy[i], store_.wz[i], store_.fx[i], store_.fy[i], store_.fz[i]};
+    for (double q : v)
+      if (!std::isfinite(q)) {
+        throw NonFiniteError("particle " + std::to_string(store_.id[i]) + " has a non-finite state at step " +
+                                 std::to_string(steps_) + " (t = " + std::to_string(time_) +
+                                 " s): position (" + std::to_string(store_.x[i]) + ", " +
+                                 std::to_string(store_.y[i]) + ", " + std::to_string(store_.z[i]) +
+                                 "), force (" + std::to_string(store_.fx[i]) + ", " +
+                                 std::to_string(store_.fy[i]) + ", " + std::to_string(store_.fz[i]) + ")",
+                             steps_, store_.id[i]);
+      }
+  }
+  throw NonFiniteError("a non-finite state at step " + std::to_string(steps_), steps_, -1);
+}
+
+Snapshot Engine::snapshot() {
+  store_.pull_state();
+  store_.fx.pull(); store_.fy.pull(); store_.fz.pull();
+  store_.id.pull(); store_.body.pull(); store_.radius.pull();
+  const Index n = store_.size();
+  std::vector<Index> idx(n);
+  std::iota(idx.begin(), idx.end(), 0);
+  std::sort(idx.begin(), idx.end(), [&](Index a, Index b) { return store_.id[a] < store_.id[b]; });
+  Snapshot s;
+  s.time = time_;
+  auto take = [&](std::vector<double>& dst, const DeviceArray<Real>& src) {
+    dst.resize(n);
+    for (Index k = 0; k < n; ++k) dst[k] = src[idx[k]];
+  };
+  take(s.x, store_.x); take(s.y, store_.y); take(s.z, store_.z);
+  take(s.vx, store_.vx); take(s.vy, store_.vy); take(s.vz, store_.vz);
+  take(s.wx, store_.wx); take(s.wy, store_.wy); take(s.wz, store_.wz);
+  take(s.fx, store_.fx); take(s.fy, store_.fy); take(s.fz, store_.fz);
+  take(s.radius, store_.radius);
+  s.id.resize(n); s.body.resize(n);
+  for (Index k = 0; k < n; ++k) { s.id[k] = store_.id[idx[k]]; s.body[k] = store_.body[idx[k]]; }
+  return s;
+}
+
+std::size_t Engine::device_bytes() const {
+  auto nlb = [](const NeighborList& l) {
+    return l.nbr.bytes() + l.count.bytes() + l.zx.bytes() * 3 + l.flag.bytes();
+  };
+  return store_.bytes() + nlb(nl_) + nlb(nl_old_) + cell_.bytes() * 2 + cell_count_.bytes() * 3;
+}
+
+}  // namespace drydem

@@ -1,0 +1,103 @@
+// drydem host: the engine drives one simulation: device-resident store, neighbour list,
+// the step pipeline and the time-step control. Output and the CLI sit on top of it.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include "config.hpp"
+#include "kernels.hpp"
+#include "scene.hpp"
+
+namespace drydem {
+
+// Raised when a particle's state stops being finite.
+struct NonFiniteError : std::runtime_error {
+  NonFiniteError(const std::string& m, long long step, std::int64_t id)
+      : std::runtime_error(m), step(step), particle(id) {}
+  long long step;
+  std::int64_t particle;
+};
+
+class NeighborList {
+ public:
+  void allocate(Index n, Index max_nb);
+  NeighborView view() const;
+  Index n() const { return n_; }
+  Index max_nb() const { return max_nb_; }
+  DeviceArray<Index> nbr, count;
+  DeviceArray<Real> zx, zy, zz;
+  DeviceArray<std::uint8_t> flag;
+
+ private:
+  Index n_ = 0, max_nb_ = 0;
+};
+
+// Which bound set the step.
+enum class DtBound : int { Fixed = 0, Paper, Contact, Damping, Ceiling, Count };
+const char* dt_bound_name(DtBound b);
+
+// A host copy of the particle state sorted by id, for output and tests.
+struct Snapshot {
+  double time = 0;
+  std::vector<std::int64_t> id;
+  std::vector<int> body;
+  std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, radius;
+};
+
+class Engine {
+ public:
+  Engine(const Config& cfg, const Scene& scene);
+
+  // One velocity Verlet step. Throws NonFiniteError (state left as it was computed).
+  void step();
+  // Forces a neighbour rebuild (sort, reorder, list, history carry) at the current state.
+  void rebuild();
+  // Recomputes forces at the current state without advancing the springs.
+  void compute_forces();
+
+  Snapshot snapshot();                 // pulls the state from the device
+  double time() const { return time_; }
+  double dt() const { return dt_; }
+  long long steps() const { return steps_; }
+  long long rebuilds() const { return rebuilds_; }
+  double front_z() const;
+  const KickOut& last_kick() const { return kick_; }
+  const PairOut& last_pair() const { return pair_; }
+  const std::array<long long, static_cast<int>(DtBound::Count)>& bound_counts() const { return bound_counts_; }
+  DtBound last_bound() const { return last_bound_; }
+  const Features& features() const { return feat_; }
+  const Config& config() const { return cfg_; }
+  Index size() const { return store_.size(); }
+  Index max_neighbors() const { return nl_.max_nb(); }
+  double cutoff_extra() const { return extra_cut_; }
+  double min_radius() const { return rmin_; }
+  // Sum of spring lengths over all slots and the plate (history checks in tests).
+  ParticleStore& store() { return store_; }
+  NeighborList& neighbors() { return nl_; }
+  // Bytes of device memory held (store, list, history, cells).
+  std::size_t device_bytes() const;
+
+ private:
+  StepParams step_params() const;
+  void choose_dt();
+  void check_finite();
+
+  Config cfg_;
+  Features feat_;
+  ContactParams cp_;
+  Box box_;
+  ParticleStore store_;
+  NeighborList nl_, nl_old_;
+  CellGrid grid_;
+  DeviceArray<Index> cell_, cell_count_, cell_start_, cursor_, order_, block_sums_;
+  double rmin_ = 0, rmax_ = 0, mmin_ = 0, extra_cut_ = 0, front_start_ = 0;
+  double time_ = 0, dt_ = 0;
+  long long steps_ = 0, rebuilds_ = 0;
+  KickOut kick_;
+  PairOut pair_;
+  std::array<long long, static_cast<int>(DtBound::Count)> bound_counts_{};
+  DtBound last_bound_ = DtBound::Ceiling;
+};
+
+}  // namespace drydem

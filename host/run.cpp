@@ -1,0 +1,210 @@
+// drydem run CONFIG.toml [--out DIR] [--section.key VALUE ...]
+#include <omp.h>
+#include <unistd.h>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+#include "commands.hpp"
+#include "config.hpp"
+#include "engine.hpp"
+#include "output.hpp"
+
+namespace drydem {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<std::pair<std::string, double>> series_row(const Engine& e) {
+  const auto& k = e.last_kick();
+  const auto& p = e.last_pair();
+  return {{"time", e.time()},
+          {"dt", e.dt()},
+          {"kinetic_energy", k.kinetic},
+          {"a_max", k.a_max},
+          {"v_max", k.v_max},
+          {"max_overlap_ratio", p.max_overlap_ratio},
+          {"contacts_per_particle", e.size() ? double(p.contacts) / e.size() : 0.0},
+          {"front_z", e.config().drying ? e.front_z() : std::nan("")},
+          {"neighbor_rebuilds", double(e.rebuilds())},
+          {"dt_bound", double(static_cast<int>(e.last_bound()))}};
+}
+
+// Rewrites `CONFIG.toml` (the first bare argument) as `--config CONFIG.toml`.
+std::vector<std::string> with_config_flag(int argc, char** argv) {
+  std::vector<std::string> a;
+  bool done = false;
+  for (int i = 1; i < argc; ++i) {
+    std::string s = argv[i];
+    if (!done && !s.empty() && s[0] != '-' && (i == 1 || std::string(argv[i - 1]).rfind("--", 0) != 0 ||
+                                                std::string(argv[i - 1]).find('=') != std::string::npos)) {
+      a.push_back("--config");
+      done = true;
+    }
+    a.push_back(s);
+  }
+  return a;
+}
+
+std::string explain(const CLI::ParseError& e, const std::string& config) {
+  std::string m = e.what();
+  const std::string unk = "INI was not able to parse ";
+  if (m.rfind(unk, 0) == 0) return "unknown key '" + m.substr(unk.size()) + "' in " + config;
+  return m;
+}
+
+int simulate(const Config& cfg, const std::string& resolved, const std::string& out_dir) {
+  if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
+  std::unique_ptr<Engine> eng;
+  try {
+    validate(cfg);
+    const Scene scene = make_scene(cfg);
+    eng = std::make_unique<Engine>(cfg, scene);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+    return kExitConfig;
+  }
+  std::unique_ptr<RunOutput> out;
+  std::shared_ptr<spdlog::logger> log;
+  try {
+    out = std::make_unique<RunOutput>(out_dir);
+    write_atomic(out_dir + "/config.toml", resolved);
+    auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out_dir + "/run.log", true);
+    auto err_sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
+    log = std::make_shared<spdlog::logger>("drydem", spdlog::sinks_init_list{err_sink, file_sink});
+    log->set_pattern("[%Y-%m-%d %H:%M:%S] %v");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+    return kExitIo;
+  }
+  Engine& E = *eng;
+  const long long n = E.size();
+  log->info("drydem {} ({} backend, {} precision): {} particles, {} threads, features: friction={} rolling={} bridges={} wall={} gravity={} drag={}",
+            DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
+            omp_get_max_threads(), E.features().friction, E.features().rolling, E.features().bridges,
+            E.features().wall, E.features().gravity, E.features().drag);
+  const bool tty = cfg.progress && isatty(2);
+  const auto t0 = Clock::now();
+  auto last_progress = t0, last_log = t0;
+  std::string status = "completed", message;
+  int code = kExitOk;
+  double next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
+  double next_sample = 0.0;
+  try {
+    out->frame(E.snapshot());
+    if (next_frame >= 0) next_frame += cfg.frame_interval;
+    out->sample(series_row(E));
+    next_sample = cfg.series_interval;
+    while (E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
+      E.step();
+      const bool series_due = cfg.series_interval > 0 ? E.time() >= next_sample : E.steps() % 100 == 0;
+      if (series_due) {
+        out->sample(series_row(E));
+        if (cfg.series_interval > 0) next_sample += cfg.series_interval * std::floor((E.time() - next_sample) / cfg.series_interval + 1);
+      }
+      if (next_frame >= 0 && E.time() >= next_frame) {
+        out->frame(E.snapshot());
+        next_frame += cfg.frame_interval * std::floor((E.time() - next_frame) / cfg.frame_interval + 1);
+      }
+      const auto now = Clock::now();
+      if (tty && now - last_progress > std::chrono::milliseconds(500)) {
+        const double wall = std::chrono::duration<double>(now - t0).count();
+        const double frac = E.time() / cfg.max_time;
+        std::fprintf(stderr, "\rdrydem: t = %.4g / %.4g s, step %lld, dt %.3g s, %.3g particle-steps/s, %.0f s left   ",
+                     E.time(), cfg.max_time, E.steps(), E.dt(), n * E.steps() / std::max(wall, 1e-9),
+                     frac > 0 ? wall * (1 - frac) / frac : 0.0);
+        last_progress = now;
+      }
+      if (now - last_log > std::chrono::seconds(10)) {
+        log->sinks()[1]->log(spdlog::details::log_msg("drydem", spdlog::level::info,
+            fmt::format("progress: t = {:.4g} s, step {}, dt {:.3g} s", E.time(), E.steps(), E.dt())));
+        last_log = now;
+      }
+    }
+    if (tty) std::fprintf(stderr, "\n");
+    out->frame(E.snapshot());
+    out->sample(series_row(E));
+  } catch (const NonFiniteError& e) {
+    if (tty) std::fprintf(stderr, "\n");
+    status = "failed";
+    message = e.what();
+    code = kExitNonFinite;
+    log->error("stopped: {}", e.what());
+  } catch (const OutputError& e) {
+    if (tty) std::fprintf(stderr, "\n");
+    log->error("stopped: {}", e.what());
+    return kExitIo;
+  }
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  nlohmann::json s;
+  s["drydem_version"] = DRYDEM_VERSION;
+  s["backend"] = DRYDEM_BACKEND_NAME;
+  s["precision"] = sizeof(Real) == 8 ? "double" : "float";
+  s["threads"] = omp_get_max_threads();
+  s["status"] = status;
+  if (!message.empty()) s["message"] = message;
+  s["particles"] = n;
+  s["steps"] = E.steps();
+  s["sim_time_s"] = E.time();
+  s["wall_time_s"] = wall;
+  s["particle_steps_per_s"] = wall > 0 ? double(n) * double(E.steps()) / wall : 0.0;
+  s["neighbor_rebuilds"] = E.rebuilds();
+  s["max_neighbors"] = E.max_neighbors();
+  nlohmann::json bounds;
+  for (int b = 0; b < static_cast<int>(DtBound::Count); ++b)
+    bounds[dt_bound_name(static_cast<DtBound>(b))] = E.bound_counts()[b];
+  s["dt_bound_steps"] = bounds;
+  s["features"] = {{"friction", E.features().friction}, {"rolling", E.features().rolling},
+                   {"bridges", E.features().bridges},   {"wall", E.features().wall},
+                   {"gravity", E.features().gravity},   {"drag", E.features().drag}};
+  s["final"] = {{"kinetic_energy_J", E.last_kick().kinetic},
+                {"max_speed_m_per_s", E.last_kick().v_max},
+                {"max_overlap_ratio", E.last_pair().max_overlap_ratio},
+                {"contacts_per_particle", n ? double(E.last_pair().contacts) / n : 0.0},
+                {"dt_s", E.dt()}};
+  s["frames"] = out->frames();
+  s["files"] = {{"h5", code == kExitOk ? "run.h5" : "run.h5.partial"}, {"xdmf", code == kExitOk ? "run.xdmf" : ""},
+                {"config", "config.toml"}, {"log", "run.log"}};
+  try {
+    out->finish(code == kExitOk);
+    write_atomic(out_dir + "/summary.json", s.dump(2) + "\n");
+  } catch (const std::exception& e) {
+    log->error("{}", e.what());
+    return kExitIo;
+  }
+  log->info("{}: {} steps, t = {:.4g} s, {:.1f} s wall, {:.3g} particle-steps/s; results in {}", status,
+            E.steps(), E.time(), wall, s["particle_steps_per_s"].get<double>(), out_dir);
+  return code;
+}
+
+}  // namespace
+
+int run_main(int argc, char** argv) {
+  CLI::App app{"drydem run: simulate the scene of a TOML config; every key is also --section.key", "drydem run"};
+  Config cfg;
+  std::string out_dir = "drydem-out";
+  app.set_config("--config", "", "TOML configuration file (may be given as the first argument)", true);
+  app.add_option("--out", out_dir, "output folder")->capture_default_str();
+  add_config_options(app, cfg);
+  const auto args = with_config_flag(argc, argv);
+  std::vector<std::string> rev(args.rbegin(), args.rend());
+  try {
+    app.parse(rev);
+  } catch (const CLI::CallForHelp&) {
+    std::printf("%s", app.help().c_str());
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    std::string cfgname = "the config";
+    for (std::size_t i = 0; i + 1 < args.size(); ++i)
+      if (args[i] == "--config") cfgname = args[i + 1];
+    std::fprintf(stderr, "drydem run: error: %s\n", explain(e, cfgname).c_str());
+    return kExitConfig;
+  }
+  cfg.config_file = app.get_config_ptr()->as<std::string>();
+  return simulate(cfg, resolved_toml(app), out_dir);
+}
+
+}  // namespace drydem

@@ -1,0 +1,37 @@
+// drydem: the one place where the kernel pragma is chosen.
+//
+// Every kernel is one loop body. DRYDEM_FOR puts it on the offload device as a combined
+// `target teams distribute parallel for` (data already resident, pointers are device
+// addresses), or on host OpenMP threads when the build has no offload target.
+// Kernel arguments are view structs of raw pointers: pass them with firstprivate.
+#pragma once
+
+// Two levels so that the clause list is macro-expanded before it is stringized.
+#define DRYDEM_PRAGMA(...) DRYDEM_PRAGMA_I(__VA_ARGS__)
+#define DRYDEM_PRAGMA_I(...) _Pragma(#__VA_ARGS__)
+#define DRYDEM_UNPAREN(...) __VA_ARGS__
+
+// DRYDEM_FOR(clauses): one kernel loop.
+// DRYDEM_FOR_REDUCE((reduction clauses), (reduced variables), clauses): a kernel loop whose
+// reduced scalars come back to the host (mapped tofrom on a device).
+#if defined(DRYDEM_OFFLOAD)
+#define DRYDEM_FOR(...) DRYDEM_PRAGMA(omp target teams distribute parallel for __VA_ARGS__)
+#define DRYDEM_FOR_REDUCE(reds, vars, ...)                                           \
+  DRYDEM_PRAGMA(omp target teams distribute parallel for DRYDEM_UNPAREN reds        \
+                map(tofrom: DRYDEM_UNPAREN vars) __VA_ARGS__)
+#else
+#define DRYDEM_FOR(...) DRYDEM_PRAGMA(omp parallel for schedule(static) __VA_ARGS__)
+#define DRYDEM_FOR_REDUCE(reds, vars, ...) \
+  DRYDEM_PRAGMA(omp parallel for schedule(static) DRYDEM_UNPAREN reds __VA_ARGS__)
+#endif
+#define DRYDEM_ATOMIC_CAPTURE DRYDEM_PRAGMA(omp atomic capture)
+#define DRYDEM_ATOMIC_UPDATE DRYDEM_PRAGMA(omp atomic update)
+
+namespace drydem {
+// True when kernels run on an offload device with memory of its own.
+#if defined(DRYDEM_OFFLOAD)
+inline constexpr bool kOffload = true;
+#else
+inline constexpr bool kOffload = false;
+#endif
+}  // namespace drydem

@@ -1,0 +1,45 @@
+// drydem: the physical and numerical parameters that kernels read. Plain data, SI units.
+#pragma once
+#include "drydem/types.hpp"
+
+namespace drydem {
+
+// Which force terms a scene uses. The pair kernel is instantiated per combination, so a
+// scene without friction, rolling, bridges or the plate runs code without those terms.
+struct Features {
+  bool friction = true;   // tangential spring with Coulomb limit
+  bool rolling = true;    // rolling resistance
+  bool bridges = false;   // Richefeu liquid bridges between dried particles
+  bool wall = true;       // printing plate at z = 0
+  bool gravity = true;
+  bool drag = true;       // Stokes drag of the background fluid
+};
+
+struct ContactParams {
+  Real E_eff = 0;         // E / (1 - nu^2), Pa
+  Real G_eff = 0;         // E / (2 (1 + nu)), Pa
+  Real eta_contact = 0;   // contact viscosity of the normal damping, Pa s
+  Real mu_coulomb = 0;    // sliding friction coefficient, 1
+  Real mu_roll = 0;       // rolling friction lever arm, m
+  // Liquid bridge (Richefeu et al. 2006).
+  Real bridge_volume = 0; // V_b, m^3
+  Real kappa = 0;         // 2 pi gamma cos(theta_s), N/m
+  Real d_rupt = 0;        // (1 + theta_s / 2) V_b^(1/3), m
+  bool bridge_needs_contact = false;  // bridge forms at contact, ruptures beyond d_rupt
+};
+
+struct Box {
+  Real lx = 0, ly = 0;    // periodic lengths along x and y, m
+  bool periodic_x = true, periodic_y = true;
+};
+
+// Per-step values the host sets before each step.
+struct StepParams {
+  Real dt = 0;            // s
+  Real front_z = 0;       // drying front: particles with z above it are dried, m
+  Real gx = 0, gy = 0, gz = 0;  // gravity, m/s^2
+  Real eta_wet = 0;       // drag viscosity below the front, Pa s
+  Real eta_dry = 0;       // drag viscosity above the front, Pa s
+};
+
+}  // namespace drydem

@@ -1,0 +1,50 @@
+// drydem: the structure-of-arrays particle store and the views kernels receive.
+#pragma once
+#include <cstdint>
+#include "drydem/device_array.hpp"
+#include "drydem/types.hpp"
+
+namespace drydem {
+
+// Raw device pointers to every per-particle field. Kernels take this by value.
+struct ParticleView {
+  Index n = 0;
+  Real *x, *y, *z;          // position, m
+  Real *vx, *vy, *vz;       // velocity, m/s
+  Real *wx, *wy, *wz;       // angular velocity, rad/s
+  Real *fx, *fy, *fz;       // force, N (contacts + wall; gravity and drag act in integrate)
+  Real *tx, *ty, *tz;       // torque, N m
+  Real *roll;               // rolling resistance limit sum(mu_roll f_n), N m
+  Real *radius;             // m
+  Real *inv_mass;           // 1/kg
+  Real *inv_inertia;        // 1/(kg m^2), sphere: 1 / (2/5 m R^2)
+  Real *x0, *y0, *z0;       // positions at the last neighbour build
+  Real *wzx, *wzy, *wzz;    // tangential spring against the plate, m
+  ParticleId* id;           // original id, unchanged by reorders
+  BodyId* body;             // -1 free sphere, else platelet index
+};
+
+class ParticleStore {
+ public:
+  void resize(Index n);
+  Index size() const { return n_; }
+  ParticleView view() const;
+  // Field groups for host<->device transfers.
+  void push_all();
+  void pull_state();   // positions, velocities, angular velocities
+  void pull_all();
+  // Reorder every field by perm (new index -> old index), on the device.
+  void reorder(const Index* perm_device);
+  std::size_t bytes() const;
+
+  DeviceArray<Real> x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz, roll;
+  DeviceArray<Real> radius, inv_mass, inv_inertia, x0, y0, z0, wzx, wzy, wzz;
+  DeviceArray<ParticleId> id;
+  DeviceArray<BodyId> body;
+
+ private:
+  template <class F> void for_each_real(F&& f);
+  Index n_ = 0;
+};
+
+}  // namespace drydem

@@ -1,0 +1,29 @@
+// Liquid bridge of Richefeu et al. (2006), MODEL.md section 2. Radians, SI units.
+//
+//   kappa  = 2 pi gamma cos(theta_s),  R = sqrt(R_i R_j),  r = max(R_i/R_j, R_j/R_i)
+//   d_rupt = (1 + theta_s / 2) V_b^(1/3)
+//   lambda = 0.9 sqrt(V_b (R_i + R_j) / (2 r R_i R_j))
+//   f_LB   = -kappa R                    for delta < 0 (in contact)
+//          = -kappa R exp(-delta/lambda)  for 0 <= delta <= d_rupt
+//          = 0                            beyond d_rupt
+// delta = |r_ij| - R_i - R_j is the surface separation; the force is attractive along n.
+#pragma once
+#include <cmath>
+#include "drydem/types.hpp"
+
+namespace drydem {
+
+inline Real bridge_lambda(Real Ri, Real Rj, Real Vb) {
+  const Real r = Ri > Rj ? Ri / Rj : Rj / Ri;
+  return Real(0.9) * std::sqrt(Vb * (Ri + Rj) / (Real(2) * r * Ri * Rj));
+}
+
+// Signed normal force on i along n (negative: attraction).
+inline Real bridge_force(Real kappa, Real Ri, Real Rj, Real delta, Real Vb, Real d_rupt) {
+  if (delta > d_rupt) return Real(0);
+  const Real kR = kappa * std::sqrt(Ri * Rj);
+  if (delta < Real(0)) return -kR;
+  return -kR * std::exp(-delta / bridge_lambda(Ri, Rj, Vb));
+}
+
+}  // namespace drydem

@@ -1,0 +1,42 @@
+// Sliding friction: a tangential spring with a Coulomb limit (Luding's scheme,
+// Hertz-Mindlin-Deresiewicz stiffness after Di Renzo), MODEL.md section 2.
+//
+//   k_t = (8/3) G_eff sqrt(R_eff h),   G_eff = E / (2 (1 + nu))
+//   f_t = -min(k_t |zeta|, mu max(f_n, 0)) zeta / |zeta|
+// Each step the stored spring zeta is first turned into the current tangent plane
+// (keeping its length, so a rotating pair does not lose or gain elastic energy), then
+// stretched by the tangential contact velocity times dt. When k_t |zeta| exceeds the
+// Coulomb limit the pair slides and zeta is shortened so that k_t |zeta| equals it.
+// Every operation flips sign with (n, v_t, zeta) -> -(n, v_t, zeta), so the springs of
+// (i, j) and (j, i) in a full list stay exact negatives: Newton's third law to the bit.
+#pragma once
+#include <cmath>
+#include "drydem/vec3.hpp"
+
+namespace drydem {
+
+inline Real tangential_stiffness(Real G_eff, Real R_eff, Real h) {
+  return Real(8) / Real(3) * G_eff * std::sqrt(R_eff * h);
+}
+
+// Updates zeta in place and returns the tangential force on i.
+inline Vec3 tangential_spring(Vec3& zeta, Vec3 n, Vec3 vt, Real kt, Real fn, Real mu, Real dt) {
+  // Rotate the old spring into the tangent plane, keeping its length.
+  const Real len0 = norm(zeta);
+  zeta = zeta - dot(zeta, n) * n;
+  const Real len1 = norm(zeta);
+  if (len1 > Real(0)) zeta = (len0 / len1) * zeta;
+  zeta += dt * vt;
+  Vec3 ft = -kt * zeta;
+  const Real limit = mu * (fn > Real(0) ? fn : Real(0));
+  const Real fmag = norm(ft);
+  if (fmag > limit) {
+    // Sliding: force at the Coulomb limit, spring shortened to match it.
+    const Real s = fmag > Real(0) ? limit / fmag : Real(0);
+    ft = s * ft;
+    zeta = s * zeta;
+  }
+  return ft;
+}
+
+}  // namespace drydem

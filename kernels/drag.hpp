@@ -1,0 +1,23 @@
+// Stokes drag f = -6 pi eta R v, integrated exactly over a kick (MODEL.md sections 3-4).
+//
+// With a constant other acceleration a over a kick of length h, dv/dt = a - v / tau,
+// tau = m / (6 pi eta R), has the exact solution
+//   v(h) = v e^(-h/tau) + a tau (1 - e^(-h/tau)).
+// So the terminal velocity a tau is a fixed point for any h, and the step is not limited
+// by tau (about 5.5e-8 s for a 0.25 um alumina sphere in water).
+#pragma once
+#include <cmath>
+#include "drydem/types.hpp"
+
+namespace drydem {
+
+constexpr Real kPi = Real(3.14159265358979323846);
+
+// One velocity component after a kick of length h under drag rate 1/tau = gamma.
+inline Real drag_kick(Real v, Real a, Real gamma, Real h) {
+  if (gamma <= Real(0)) return v + h * a;
+  const Real one_minus_e = -std::expm1(-gamma * h);   // 1 - e^(-h/tau), accurate for small h
+  return v - v * one_minus_e + (a / gamma) * one_minus_e;
+}
+
+}  // namespace drydem

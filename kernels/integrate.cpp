@@ -1,0 +1,97 @@
+// integrate: velocity Verlet for free spheres, with drag integrated exactly and the rolling
+// resistance applied as a stop that never reverses omega.
+#include <cmath>
+#include "contact_rolling.hpp"
+#include "drag.hpp"
+#include "drydem/offload.hpp"
+#include "kernels.hpp"
+
+namespace drydem {
+namespace {
+
+// Half kick of particle i by h: v from forces (drag exact), w from torques then rolling stop.
+inline void half_kick(const ParticleView& p, Index i, const StepParams& s, bool gravity,
+                      bool drag, bool rolling, Real h) {
+  const Real im = p.inv_mass[i];
+  Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
+  if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
+  Real gamma = 0;
+  if (drag) {
+    const Real eta = p.z[i] > s.front_z ? s.eta_dry : s.eta_wet;
+    gamma = Real(6) * kPi * eta * p.radius[i] * im;
+  }
+  p.vx[i] = drag_kick(p.vx[i], ax, gamma, h);
+  p.vy[i] = drag_kick(p.vy[i], ay, gamma, h);
+  p.vz[i] = drag_kick(p.vz[i], az, gamma, h);
+  const Real iI = p.inv_inertia[i];
+  Vec3 w{p.wx[i] + h * p.tx[i] * iI, p.wy[i] + h * p.ty[i] * iI, p.wz[i] + h * p.tz[i] * iI};
+  if (rolling) w = rolling_stop(w, h * p.roll[i] * iI);
+  p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
+}
+
+inline Real wrap(Real x, Real L) {
+  x -= L * std::floor(x / L);
+  return x >= L ? x - L : x;   // floor rounding can leave x == L
+}
+
+inline Real min_image(Real d, Real L, bool periodic) {
+  return periodic ? d - L * std::rint(d / L) : d;
+}
+
+}  // namespace
+
+Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
+  const Index n = p.n;
+  const Real h = Real(0.5) * s.dt, dt = s.dt;
+  const bool grav = f.gravity, drag = f.drag, roll = f.rolling;
+  Real disp2 = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
+  for (Index i = 0; i < n; ++i) {
+    if (p.body[i] >= 0) continue;   // platelet constituents follow their body
+    half_kick(p, i, s, grav, drag, roll, h);
+    Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
+    if (box.periodic_x) x = wrap(x, box.lx);
+    if (box.periodic_y) y = wrap(y, box.ly);
+    p.x[i] = x; p.y[i] = y;
+    p.z[i] += dt * p.vz[i];
+    const Real dx = min_image(p.x[i] - p.x0[i], box.lx, box.periodic_x);
+    const Real dy = min_image(p.y[i] - p.y0[i], box.ly, box.periodic_y);
+    const Real dz = p.z[i] - p.z0[i];
+    const Real d2 = dx * dx + dy * dy + dz * dz;
+    disp2 = d2 > disp2 ? d2 : disp2;
+  }
+  return disp2;
+}
+
+KickOut kick(Features f, ParticleView p, StepParams s) {
+  const Index n = p.n;
+  const Real h = Real(0.5) * s.dt;
+  const bool grav = f.gravity, drag = f.drag, roll = f.rolling;
+  Real amax2 = 0, vmax2 = 0, ke = 0;
+  Index bad = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
+                    firstprivate(p, s))
+  for (Index i = 0; i < n; ++i) {
+    if (p.body[i] >= 0) continue;
+    half_kick(p, i, s, grav, drag, roll, h);
+    const Real im = p.inv_mass[i];
+    Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
+    if (grav) { ax += s.gx; ay += s.gy; az += s.gz; }
+    const Real a2 = ax * ax + ay * ay + az * az;
+    const Real v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
+    const Real w2 = p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i];
+    amax2 = a2 > amax2 ? a2 : amax2;
+    vmax2 = v2 > vmax2 ? v2 : vmax2;
+    ke += Real(0.5) * (v2 / im + w2 / p.inv_inertia[i]);
+    const Real probe = a2 + v2 + w2 + p.x[i] + p.y[i] + p.z[i];
+    if (!std::isfinite(probe)) bad += 1;
+  }
+  KickOut out;
+  out.a_max = std::sqrt(amax2);
+  out.v_max = std::sqrt(vmax2);
+  out.kinetic = ke;
+  out.nonfinite = bad;
+  return out;
+}
+
+}  // namespace drydem

@@ -1,0 +1,73 @@
+// drydem: the kernel entry points, one pipeline stage a file (cell_sort, neighbor_build,
+// pair_forces, reorder, integrate). Host code calls these; each runs as one offloaded
+// region (or host OpenMP loop) over device-resident data.
+#pragma once
+#include <cstdint>
+#include "drydem/params.hpp"
+#include "drydem/store.hpp"
+
+namespace drydem {
+
+// Uniform cell grid: periodic in x and y, clamped in z between zlo and zlo + nz * cz.
+struct CellGrid {
+  Index nx = 1, ny = 1, nz = 1;
+  Real cx = 1, cy = 1, cz = 1;   // cell edge lengths, m (each >= cutoff + skin)
+  Real zlo = 0;
+  Index cells() const { return nx * ny * nz; }
+};
+
+// Full Verlet list with contact history. Slot (i, k) lives at k * n + i so that threads of
+// neighbouring particles read neighbouring addresses on a GPU.
+struct NeighborView {
+  Index n = 0, max_nb = 0;
+  Index* nbr;            // neighbour index per slot
+  Index* count;          // neighbours of each particle (may exceed max_nb: overflow)
+  Real *zx, *zy, *zz;    // tangential spring per slot, m
+  std::uint8_t* flag;    // bit 0: bridge formed (for bridges that need a prior contact)
+};
+
+// cell_sort: count, exclusive scan, scatter. Fills cell (per particle), cell_count,
+// cell_start (size cells + 1) and order (sorted position -> particle), ordered by cell
+// and, inside a cell, by particle id so the result does not depend on thread timing.
+void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count,
+               Index* cell_start, Index* cursor, Index* order, Index* block_sums, Index nblocks);
+// Exclusive scan of n entries; out has n + 1 entries, out[n] the total.
+void exclusive_scan(const Index* in, Index* out, Index n, Index* block_sums, Index nblocks);
+
+// reorder: gathers one field by perm (new -> old) into tmp.
+void gather_real(const Real* src, Real* dst, const Index* perm, Index n);
+void gather_index(const Index* src, Index* dst, const Index* perm, Index n);
+void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index n);
+
+// neighbor_build: particles already reordered by cell. Stores x0 for the skin check.
+// Returns the largest neighbour count (> max_nb means overflow: grow and rebuild).
+Index neighbor_build(ParticleView p, CellGrid g, Box box,
+                     const Index* cell_start, NeighborView nl, Real skin, Real extra_cut);
+// Lowest and highest particle centre (the z extent of the cell grid).
+void z_range(ParticleView p, Real* lo, Real* hi);
+// Carries tangential springs and bridge flags from the old list (old particle indices)
+// into the new one by matching neighbour identities; perm maps new -> old index.
+void carry_history(NeighborView nl, NeighborView old, const Index* perm);
+
+// pair_forces: one thread per particle over its full neighbour list, plus the plate.
+// Writes f, t, roll once per particle and updates the springs. Returns max overlap / R.
+struct PairOut {
+  Real max_overlap_ratio = 0;   // max h / min(R_i, R_j) over contacts (plate included)
+  Index contacts = 0;           // particle-particle contacts (counted from both sides)
+};
+PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c,
+                    StepParams s);
+
+// integrate: velocity Verlet. kick_drift does the first half kick and the drift (wrapping
+// into the periodic box) and returns the largest squared displacement since the last
+// neighbour build; kick does the second half kick and the reductions the host needs.
+struct KickOut {
+  Real a_max = 0;     // max |F/m + g| (drag excluded, it is integrated exactly), m/s^2
+  Real v_max = 0;     // m/s
+  Real kinetic = 0;   // translational + rotational kinetic energy, J
+  Index nonfinite = 0;
+};
+Real kick_drift(Features f, ParticleView p, Box box, StepParams s);
+KickOut kick(Features f, ParticleView p, StepParams s);
+
+}  // namespace drydem

@@ -1,0 +1,111 @@
+// neighbor_build: a full Verlet list from the cell-sorted store, and the carry of contact
+// history from the previous list by neighbour identity.
+#include <cmath>
+#include "drydem/offload.hpp"
+#include "drydem/vec3.hpp"
+#include "kernels.hpp"
+
+namespace drydem {
+namespace {
+
+inline Index clampi(Index v, Index lo, Index hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+inline Real min_image(Real d, Real L, bool periodic) {
+  return periodic ? d - L * std::rint(d / L) : d;
+}
+
+// Periodic dimension with n cells: the distinct neighbour offsets are {-1, 0, 1} for n >= 3,
+// {0, 1} for n == 2 (-1 and +1 are the same cell) and {0} for n == 1.
+inline bool offset_used(Index off, Index ncell) {
+  if (ncell >= 3) return true;
+  if (ncell == 2) return off >= 0;
+  return off == 0;
+}
+
+}  // namespace
+
+Index neighbor_build(ParticleView p, CellGrid g, Box box, const Index* cell_start,
+                     NeighborView nl, Real skin, Real extra_cut) {
+  const Index n = p.n;
+  Index maxc = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, g, box, cell_start, nl))
+  for (Index i = 0; i < n; ++i) {
+    const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+    const BodyId bi = p.body[i];
+    p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
+    const Index cx = clampi(static_cast<Index>(std::floor(xi / g.cx)), 0, g.nx - 1);
+    const Index cy = clampi(static_cast<Index>(std::floor(yi / g.cy)), 0, g.ny - 1);
+    const Index cz = clampi(static_cast<Index>(std::floor((zi - g.zlo) / g.cz)), 0, g.nz - 1);
+    Index cnt = 0;
+    for (Index oz = -1; oz <= 1; ++oz) {
+      const Index z = cz + oz;
+      if (z < 0 || z >= g.nz) continue;
+      for (Index oy = -1; oy <= 1; ++oy) {
+        if (!offset_used(oy, g.ny)) continue;
+        const Index y = (cy + oy + g.ny) % g.ny;
+        for (Index ox = -1; ox <= 1; ++ox) {
+          if (!offset_used(ox, g.nx)) continue;
+          const Index x = (cx + ox + g.nx) % g.nx;
+          const Index c = (z * g.ny + y) * g.nx + x;
+          for (Index j = cell_start[c]; j < cell_start[c + 1]; ++j) {
+            if (j == i) continue;
+            if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
+            const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
+            const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
+            const Real dz = zi - p.z[j];
+            const Real rc = Ri + p.radius[j] + extra_cut + skin;
+            if (dx * dx + dy * dy + dz * dz < rc * rc) {
+              if (cnt < nl.max_nb) nl.nbr[cnt * n + i] = j;
+              ++cnt;
+            }
+          }
+        }
+      }
+    }
+    nl.count[i] = cnt;
+    maxc = cnt > maxc ? cnt : maxc;
+  }
+  return maxc;
+}
+
+void carry_history(NeighborView nl, NeighborView old, const Index* perm) {
+  const Index n = nl.n;
+  DRYDEM_FOR(firstprivate(nl, old, perm))
+  for (Index i = 0; i < n; ++i) {
+    const Index oi = perm[i];
+    const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+    const Index ocnt = old.count[oi] < old.max_nb ? old.count[oi] : old.max_nb;
+    for (Index k = 0; k < cnt; ++k) {
+      const Index s = k * n + i;
+      const Index oj = perm[nl.nbr[s]];
+      Real zx = 0, zy = 0, zz = 0;
+      std::uint8_t fl = 0;
+      for (Index q = 0; q < ocnt; ++q) {
+        const Index os = q * old.n + oi;
+        if (old.nbr[os] == oj) {
+          zx = old.zx[os]; zy = old.zy[os]; zz = old.zz[os]; fl = old.flag[os];
+          break;
+        }
+      }
+      nl.zx[s] = zx; nl.zy[s] = zy; nl.zz[s] = zz; nl.flag[s] = fl;
+    }
+  }
+}
+
+}  // namespace drydem
+
+namespace drydem {
+
+void z_range(ParticleView p, Real* lo, Real* hi) {
+  const Index n = p.n;
+  Real zmin = p.n ? Real(3e38) : Real(0), zmax = p.n ? Real(-3e38) : Real(0);
+  DRYDEM_FOR_REDUCE((reduction(min : zmin) reduction(max : zmax)), (zmin, zmax), firstprivate(p))
+  for (Index i = 0; i < n; ++i) {
+    zmin = p.z[i] < zmin ? p.z[i] : zmin;
+    zmax = p.z[i] > zmax ? p.z[i] : zmax;
+  }
+  *lo = zmin;
+  *hi = zmax;
+}
+
+}  // namespace drydem

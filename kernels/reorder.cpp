@@ -1,0 +1,89 @@
+// reorder: the particle store permuted into cell order on the device (gather by perm,
+// new index -> old index), for memory locality of the neighbour traversal.
+#include "drydem/offload.hpp"
+#include "kernels.hpp"
+
+namespace drydem {
+
+void gather_real(const Real* src, Real* dst, const Index* perm, Index n) {
+  DRYDEM_FOR(firstprivate(src, dst, perm))
+  for (Index i = 0; i < n; ++i) dst[i] = src[perm[i]];
+}
+void gather_index(const Index* src, Index* dst, const Index* perm, Index n) {
+  DRYDEM_FOR(firstprivate(src, dst, perm))
+  for (Index i = 0; i < n; ++i) dst[i] = src[perm[i]];
+}
+void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index n) {
+  DRYDEM_FOR(firstprivate(src, dst, perm))
+  for (Index i = 0; i < n; ++i) dst[i] = src[perm[i]];
+}
+
+template <class F>
+void ParticleStore::for_each_real(F&& f) {
+  DeviceArray<Real>* all[] = {&x,  &y,  &z,      &vx,       &vy,          &vz,  &wx, &wy, &wz,
+                              &fx, &fy, &fz,     &tx,       &ty,          &tz,  &roll,
+                              &radius,  &inv_mass, &inv_inertia, &x0, &y0, &z0,
+                              &wzx, &wzy, &wzz};
+  for (auto* a : all) f(*a);
+}
+
+void ParticleStore::resize(Index n) {
+  n_ = n;
+  for_each_real([n](DeviceArray<Real>& a) { a.assign(static_cast<std::size_t>(n), Real(0)); });
+  id.assign(static_cast<std::size_t>(n), 0);
+  body.assign(static_cast<std::size_t>(n), -1);
+}
+
+ParticleView ParticleStore::view() const {
+  ParticleView v;
+  v.n = n_;
+  v.x = x.device(); v.y = y.device(); v.z = z.device();
+  v.vx = vx.device(); v.vy = vy.device(); v.vz = vz.device();
+  v.wx = wx.device(); v.wy = wy.device(); v.wz = wz.device();
+  v.fx = fx.device(); v.fy = fy.device(); v.fz = fz.device();
+  v.tx = tx.device(); v.ty = ty.device(); v.tz = tz.device();
+  v.roll = roll.device();
+  v.radius = radius.device(); v.inv_mass = inv_mass.device(); v.inv_inertia = inv_inertia.device();
+  v.x0 = x0.device(); v.y0 = y0.device(); v.z0 = z0.device();
+  v.wzx = wzx.device(); v.wzy = wzy.device(); v.wzz = wzz.device();
+  v.id = id.device();
+  v.body = body.device();
+  return v;
+}
+
+void ParticleStore::push_all() {
+  for_each_real([](DeviceArray<Real>& a) { a.push(); });
+  id.push();
+  body.push();
+}
+
+void ParticleStore::pull_state() {
+  DeviceArray<Real>* s[] = {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz};
+  for (auto* a : s) a->pull();
+}
+
+void ParticleStore::pull_all() {
+  for_each_real([](DeviceArray<Real>& a) { a.pull(); });
+  id.pull();
+  body.pull();
+}
+
+void ParticleStore::reorder(const Index* perm) {
+  DeviceArray<Real> tmp(static_cast<std::size_t>(n_));
+  for_each_real([&](DeviceArray<Real>& a) {
+    gather_real(a.device(), tmp.device(), perm, n_);
+    a.swap(tmp);
+  });
+  DeviceArray<ParticleId> tid(static_cast<std::size_t>(n_));
+  gather_pid(id.device(), tid.device(), perm, n_);
+  id.swap(tid);
+  DeviceArray<BodyId> tb(static_cast<std::size_t>(n_));
+  gather_index(body.device(), tb.device(), perm, n_);
+  body.swap(tb);
+}
+
+std::size_t ParticleStore::bytes() const {
+  return static_cast<std::size_t>(n_) * (25 * sizeof(Real) + sizeof(ParticleId) + sizeof(BodyId));
+}
+
+}  // namespace drydem

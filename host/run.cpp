@@ -93,8 +93,13 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   int code = kExitOk;
   double next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
   double next_sample = 0.0;
-  try {
+  double last_frame = -1;
+  auto write_frame = [&] {
     out->frame(E.snapshot());
+    last_frame = E.time();
+  };
+  try {
+    write_frame();
     if (next_frame >= 0) next_frame += cfg.frame_interval;
     out->sample(series_row(E));
     next_sample = cfg.series_interval;
@@ -106,7 +111,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
         if (cfg.series_interval > 0) next_sample += cfg.series_interval * std::floor((E.time() - next_sample) / cfg.series_interval + 1);
       }
       if (next_frame >= 0 && E.time() >= next_frame) {
-        out->frame(E.snapshot());
+        write_frame();
         next_frame += cfg.frame_interval * std::floor((E.time() - next_frame) / cfg.frame_interval + 1);
       }
       const auto now = Clock::now();
@@ -125,7 +130,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       }
     }
     if (tty) std::fprintf(stderr, "\n");
-    out->frame(E.snapshot());
+    if (E.time() > last_frame) write_frame();
     out->sample(series_row(E));
   } catch (const NonFiniteError& e) {
     if (tty) std::fprintf(stderr, "\n");

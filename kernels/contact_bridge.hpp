@@ -15,7 +15,8 @@ namespace drydem {
 
 inline Real bridge_lambda(Real Ri, Real Rj, Real Vb) {
   const Real r = Ri > Rj ? Ri / Rj : Rj / Ri;
-  return Real(0.9) * std::sqrt(Vb * (Ri + Rj) / (Real(2) * r * Ri * Rj));
+  // Ri * Rj first: the same rounding for (i, j) and (j, i), so the force is antisymmetric.
+  return Real(0.9) * std::sqrt(Vb * (Ri + Rj) / (Real(2) * r * (Ri * Rj)));
 }
 
 // Signed normal force on i along n (negative: attraction).

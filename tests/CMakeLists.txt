@@ -1,1 +1,21 @@
+find_package(GTest REQUIRED)
+find_package(Python3 COMPONENTS Interpreter)
 
+# One test binary per tier; each runs on the backend this build has (OFF or X86 in CI).
+foreach(t unit validation neighbors backend cli)
+  add_executable(test_${t} test_${t}.cpp)
+  target_link_libraries(test_${t} PRIVATE drydem_host GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_${t} PRIVATE
+    DRYDEM_BINARY="$<TARGET_FILE:drydem>"
+    DRYDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DRYDEM_PEER_DATA="${PROJECT_SOURCE_DIR}/../shared/data/dense-hertz-20k.csv")
+  add_dependencies(test_${t} drydem)
+  gtest_discover_tests(test_${t} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${t})
+endforeach()
+
+# The output files open with Debian's h5py and hold what docs/output.md says.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Output.OpensWithH5pyAndMatchesContract
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_output.py
+                   $<TARGET_FILE:drydem> ${CMAKE_CURRENT_BINARY_DIR}/output_check)
+endif()

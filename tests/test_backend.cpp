@@ -1,0 +1,64 @@
+// Backend tier: the device has memory of its own on offload builds (X86 emulated device in
+// CI), so a kernel's result reaches the host only through an explicit pull.
+#include <gtest/gtest.h>
+#include <numeric>
+#include "drydem/offload.hpp"
+#include "kernels.hpp"
+#include "test_util.hpp"
+
+using namespace drydem;
+using namespace drydem::test;
+
+TEST(Backends, KernelResultsReachTheHostOnlyThroughAPull) {
+  const Index n = 1000;
+  DeviceArray<Real> src(n), dst(n, Real(-1));
+  DeviceArray<Index> perm(n);
+  for (Index i = 0; i < n; ++i) {
+    src[i] = Real(i);
+    perm[i] = n - 1 - i;
+  }
+  src.push();
+  perm.push();
+  gather_real(src.device(), dst.device(), perm.device(), n);
+  if (kOffload) {
+    // The host copy is untouched until it is pulled: a kernel that wrote through a host
+    // pointer, or a missing map, would show here.
+    EXPECT_EQ(dst[0], Real(-1));
+    EXPECT_NE(src.device(), src.host());
+  } else {
+    EXPECT_EQ(src.device(), src.host());
+  }
+  dst.pull();
+  for (Index i = 0; i < n; ++i) ASSERT_EQ(dst[i], Real(n - 1 - i));
+}
+
+TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
+  Config c = bare();
+  c.gravity = true;
+  c.dt_fixed = 1e-6;
+  Scene s;
+  add(s, 5e-6, 5e-6, 5e-6);
+  Engine e(c, s);
+  for (int i = 0; i < 10; ++i) e.step();
+  // Free fall under velocity Verlet is exact: z = z0 - g t^2 / 2.
+  if (kOffload) EXPECT_EQ(double(e.store().z[0]), 5e-6);   // host copy stale until pulled
+  const Snapshot q = e.snapshot();
+  const double t = 1e-5;
+  EXPECT_NEAR(q.z[0], 5e-6 - 0.5 * 9.81 * t * t, 1e-15);
+  EXPECT_NEAR(q.vz[0], -9.81 * t, sizeof(Real) == 8 ? 1e-15 : 1e-9);
+}
+
+TEST(Backends, ScanMatchesASerialPrefixSum) {
+  const Index n = 10007, nb = 64;
+  DeviceArray<Index> in(n), out(n + 1), bs(nb);
+  for (Index i = 0; i < n; ++i) in[i] = (i * 7919) % 13;
+  in.push();
+  exclusive_scan(in.device(), out.device(), n, bs.device(), nb);
+  out.pull();
+  Index acc = 0;
+  for (Index i = 0; i < n; ++i) {
+    ASSERT_EQ(out[i], acc) << i;
+    acc += in[i];
+  }
+  EXPECT_EQ(out[n], acc);
+}

@@ -1,0 +1,182 @@
+// The command line as a user meets it: configuration errors exit 2 with a message naming
+// the problem and write nothing; a CSV scene round-trips through a run.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include "scene.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string output;
+};
+
+Result run_cli(const std::string& args) {
+  const std::string cmd = std::string(DRYDEM_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  while (p && fgets(buf, sizeof buf, p)) r.output += buf;
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+fs::path scratch(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("drydem-test-cli-" + std::to_string(getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+const char* kTwoSpheres =
+    "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n"
+    "7,-1,1e-06,2e-06,3e-06,0,0,0,0,0,0,2.5e-07\n"
+    "3,-1,4.000000000000001e-06,2e-06,3e-06,0,0,0,0,0,0,3e-07\n";
+
+const char* kQuiet =
+    "[box]\nperiodic = false\n[gravity]\nenabled = false\n[wall]\nenabled = false\n"
+    "[fluid]\ndrag = false\n[run]\nmax_time = 1e-8\nprogress = false\n";
+
+}  // namespace
+
+TEST(Cli, UnknownKeyExits2NamingTheKeyAndWritesNothing) {
+  const fs::path d = scratch("unknown");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\nkindd = \"file\"\n");
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("scene.kindd"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out"));
+}
+
+TEST(Cli, WrongTypeExits2NamingTheKey) {
+  const fs::path d = scratch("type");
+  write(d / "c.toml", "[neighbor]\nmax_neighbors = \"many\"\n");
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("neighbor.max_neighbors"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out"));
+}
+
+TEST(Cli, OutOfRangeValueExits2NamingTheKey) {
+  const fs::path d = scratch("range");
+  write(d / "c.toml", "[material]\nyoungs_modulus = -1e7\n");
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("material.youngs_modulus"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("must be > 0"), std::string::npos) << r.output;
+}
+
+TEST(Cli, NegativeRadiusInTheSceneExits2NamingLineAndColumn) {
+  const fs::path d = scratch("radius");
+  write(d / "s.csv", "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n1,-1,0,0,1e-6,0,0,0,0,0,0,-2.5e-7\n");
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n");
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("radius"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(":2:"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out"));
+  const Result l = run_cli("run " + (d / "c.toml").string() + " --scene.lattice_radius -1 --out " + (d / "out").string());
+  EXPECT_EQ(l.code, 2);
+  EXPECT_NE(l.output.find("scene.lattice_radius"), std::string::npos) << l.output;
+}
+
+TEST(Cli, MissingFilesExit2) {
+  const fs::path d = scratch("missing");
+  Result r = run_cli("run " + (d / "nope.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("nope.toml"), std::string::npos) << r.output;
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "nope.csv").string() + "\"\n");
+  r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("nope.csv"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out"));
+}
+
+TEST(Cli, CommandLineOverridesTheConfigFile) {
+  const fs::path d = scratch("override");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --run.max_steps 3 --run.max_time 1 --out " + (d / "out").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(std::ifstream(d / "out" / "summary.json"));
+  EXPECT_EQ(j["steps"].get<long long>(), 3);
+  EXPECT_EQ(j["status"], "completed");
+  // The resolved configuration is saved and runs again as it is.
+  const Result again = run_cli("run " + (d / "out" / "config.toml").string() + " --out " + (d / "out2").string());
+  EXPECT_EQ(again.code, 0) << again.output;
+  const auto j2 = nlohmann::json::parse(std::ifstream(d / "out2" / "summary.json"));
+  EXPECT_EQ(j2["steps"].get<long long>(), 3);
+}
+
+TEST(Cli, CsvSceneRoundTripsThroughARun) {
+  const fs::path d = scratch("roundtrip");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const drydem::Scene in = drydem::read_scene_csv((d / "s.csv").string());
+  hid_t f = H5Fopen((d / "out" / "run.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  auto read = [&](const char* path, auto* buf, hid_t type) {
+    hid_t ds = H5Dopen2(f, path, H5P_DEFAULT);
+    ASSERT_GE(ds, 0) << path;
+    H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
+    H5Dclose(ds);
+  };
+  for (const char* frame : {"/frames/0", "/frames/1"}) {
+    double x[2], z[2], rad[2];
+    long long id[2];
+    read((std::string(frame) + "/x").c_str(), x, H5T_NATIVE_DOUBLE);
+    read((std::string(frame) + "/z").c_str(), z, H5T_NATIVE_DOUBLE);
+    read((std::string(frame) + "/radius").c_str(), rad, H5T_NATIVE_DOUBLE);
+    read((std::string(frame) + "/id").c_str(), id, H5T_NATIVE_LLONG);
+    // Frames are sorted by id: file row 1 (id 3) comes first. No force acts: nothing moves.
+    EXPECT_EQ(id[0], 3);
+    EXPECT_EQ(id[1], 7);
+    if (sizeof(drydem::Real) == 8) {
+      EXPECT_EQ(x[0], in.x[1]);
+      EXPECT_EQ(x[1], in.x[0]);
+      EXPECT_EQ(z[1], in.z[0]);
+      EXPECT_EQ(rad[0], in.radius[1]);
+    } else {
+      EXPECT_FLOAT_EQ(x[0], in.x[1]);
+      EXPECT_FLOAT_EQ(rad[0], in.radius[1]);
+    }
+  }
+  H5Fclose(f);
+}
+
+TEST(Cli, UnwritableOutputFolderFailsClearly) {
+  const fs::path d = scratch("unwritable");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  write(d / "afile", "x");
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "afile" / "out").string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("afile"), std::string::npos) << r.output;
+}
+
+TEST(Cli, InfoReportsBackendPrecisionAndScene) {
+  const Result r = run_cli("info --json");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["backend"], DRYDEM_BACKEND_NAME);
+  EXPECT_EQ(j["precision"], sizeof(drydem::Real) == 8 ? "double" : "float");
+  EXPECT_GE(j["openmp_threads"].get<int>(), 1);
+  const Result s = run_cli(std::string("info --json --scene ") + DRYDEM_SOURCE_DIR + "/configs/demo.toml");
+  ASSERT_EQ(s.code, 0) << s.output;
+  const auto js = nlohmann::json::parse(s.output);
+  EXPECT_TRUE(js["scene"]["pair_terms"]["bridges"].get<bool>());
+  EXPECT_EQ(run_cli("frobnicate").code, 2);
+}

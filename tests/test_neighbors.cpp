@@ -1,0 +1,292 @@
+// Neighbour lists against a brute-force O(N^2) search, contact history across rebuilds
+// and reorders, and Newton's third law for every pair term.
+#include <gtest/gtest.h>
+#include <map>
+#include <set>
+#include "test_util.hpp"
+
+using namespace drydem;
+using namespace drydem::test;
+
+namespace {
+
+using Pair = std::pair<std::int64_t, std::int64_t>;
+
+double min_image(double d, double L, bool periodic) { return periodic ? d - L * std::rint(d / L) : d; }
+
+// Pairs (id_i, id_j) the engine's list holds.
+std::set<Pair> listed_pairs(Engine& e) {
+  auto& st = e.store();
+  auto& nl = e.neighbors();
+  st.id.pull();
+  nl.nbr.pull();
+  nl.count.pull();
+  std::set<Pair> out;
+  const Index n = e.size();
+  for (Index i = 0; i < n; ++i) {
+    EXPECT_LE(nl.count[i], nl.max_nb());
+    for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) out.insert({st.id[i], st.id[nl.nbr[k * n + i]]});
+  }
+  return out;
+}
+
+// Every pair within R_i + R_j + extra + skin of the positions at the last build.
+std::set<Pair> brute_force(Engine& e) {
+  auto& st = e.store();
+  st.x0.pull(); st.y0.pull(); st.z0.pull(); st.radius.pull(); st.id.pull();
+  const Config& c = e.config();
+  std::set<Pair> out;
+  const Index n = e.size();
+  for (Index i = 0; i < n; ++i)
+    for (Index j = 0; j < n; ++j) {
+      if (i == j) continue;
+      const double dx = min_image(double(st.x0[i]) - st.x0[j], c.lx, c.periodic);
+      const double dy = min_image(double(st.y0[i]) - st.y0[j], c.ly, c.periodic);
+      const double dz = double(st.z0[i]) - st.z0[j];
+      const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra() + c.skin;
+      if (dx * dx + dy * dy + dz * dz < rc * rc) out.insert({st.id[i], st.id[j]});
+    }
+  return out;
+}
+
+void expect_same(const std::set<Pair>& a, const std::set<Pair>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  int shown = 0;
+  for (const auto& p : b)
+    if (!a.count(p) && shown++ < 5) ADD_FAILURE() << "missing pair " << p.first << "-" << p.second;
+  for (const auto& p : a)
+    if (!b.count(p) && shown++ < 10) ADD_FAILURE() << "extra pair " << p.first << "-" << p.second;
+}
+
+Config packing_config(bool periodic, double lx, double ly) {
+  Config c = bare();
+  c.periodic = periodic;
+  c.lx = lx;
+  c.ly = ly;
+  c.friction = 0.2;
+  c.contact_viscosity = 0.1;
+  c.dt_fixed = 2e-10;
+  return c;
+}
+
+}  // namespace
+
+TEST(NeighborList, MatchesBruteForceOnARandomOpenBox) {
+  Config c = packing_config(false, 6e-6, 6e-6);
+  Engine e(c, random_packing(600, 6e-6, 6e-6, 6e-6, 1));
+  expect_same(listed_pairs(e), brute_force(e));
+}
+
+TEST(NeighborList, MatchesBruteForceInAPeriodicBox) {
+  Config c = packing_config(true, 5e-6, 4e-6);
+  c.bridge_enabled = true;   // the bridge rupture distance widens the cutoff
+  c.medium = "air";
+  Engine e(c, random_packing(500, 5e-6, 4e-6, 3e-6, 2));
+  EXPECT_GT(e.cutoff_extra(), 0);
+  expect_same(listed_pairs(e), brute_force(e));
+}
+
+TEST(NeighborList, MatchesBruteForceInADensePackingAndGrowsOnOverflow) {
+  Config c = packing_config(true, 3e-6, 3e-6);
+  c.max_neighbors = 2;   // far too few: the list must grow and rebuild
+  Engine e(c, random_packing(1500, 3e-6, 3e-6, 3e-6, 3));
+  EXPECT_GT(e.max_neighbors(), 2);
+  expect_same(listed_pairs(e), brute_force(e));
+}
+
+TEST(NeighborList, MatchesBruteForceAfterStepsAndReorders) {
+  Config c = packing_config(true, 5e-6, 5e-6);
+  c.skin = 5e-9;   // rebuild often
+  Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
+  const long long r0 = e.rebuilds();
+  for (int i = 0; i < 200; ++i) e.step();
+  EXPECT_GT(e.rebuilds(), r0 + 2);
+  expect_same(listed_pairs(e), brute_force(e));
+  e.rebuild();
+  expect_same(listed_pairs(e), brute_force(e));
+}
+
+namespace {
+
+// Tangential springs keyed by the ids of the pair; plate springs by the particle id (-1).
+std::map<Pair, std::array<double, 3>> springs(Engine& e) {
+  auto& st = e.store();
+  auto& nl = e.neighbors();
+  st.id.pull(); st.wzx.pull(); st.wzy.pull(); st.wzz.pull();
+  nl.nbr.pull(); nl.count.pull(); nl.zx.pull(); nl.zy.pull(); nl.zz.pull();
+  std::map<Pair, std::array<double, 3>> out;
+  const Index n = e.size();
+  for (Index i = 0; i < n; ++i) {
+    for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
+      const Index s = k * n + i;
+      if (nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0)
+        out[{st.id[i], st.id[nl.nbr[s]]}] = {double(nl.zx[s]), double(nl.zy[s]), double(nl.zz[s])};
+    }
+    if (st.wzx[i] != 0 || st.wzy[i] != 0 || st.wzz[i] != 0)
+      out[{st.id[i], -1}] = {double(st.wzx[i]), double(st.wzy[i]), double(st.wzz[i])};
+  }
+  return out;
+}
+
+std::vector<std::int64_t> id_order(Engine& e) {
+  auto& st = e.store();
+  st.id.pull();
+  return std::vector<std::int64_t>(st.id.host(), st.id.host() + e.size());
+}
+
+}  // namespace
+
+TEST(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
+  Config c;   // the peer scene's settings, cut to its lowest 2 um
+  c.scene_file = DRYDEM_PEER_DATA;
+  c.max_z = 2e-6;
+  c.gz = -1e7;
+  c.drag = false;
+  c.bridge_enabled = false;
+  c.dt_fixed = 5e-9;
+  c.progress = false;
+  Engine e(c, make_scene(c));
+  for (int i = 0; i < 100; ++i) e.step();
+  const auto before = springs(e);
+  e.rebuild();
+  const auto after = springs(e);
+  ASSERT_GT(before.size(), e.size());   // many contacts carry a spring
+  EXPECT_EQ(before.size(), after.size());
+  int mismatches = 0;
+  for (const auto& [k, v] : before) {
+    auto it = after.find(k);
+    if (it == after.end() || it->second != v) ++mismatches;
+  }
+  EXPECT_EQ(mismatches, 0);
+}
+
+TEST(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
+  // Same as above, but the particles are first displaced so that many change cell: the
+  // reorder then permutes the store, and each spring must follow its pair.
+  Config c;
+  c.scene_file = DRYDEM_PEER_DATA;
+  c.max_z = 2e-6;
+  c.gz = -1e7;
+  c.drag = false;
+  c.bridge_enabled = false;
+  c.dt_fixed = 5e-9;
+  c.progress = false;
+  Engine e(c, make_scene(c));
+  for (int i = 0; i < 100; ++i) e.step();
+  const auto before = springs(e);
+  // Shift everything by a third of a box: every particle changes cell, no pair changes.
+  auto& st = e.store();
+  st.x.pull();
+  for (Index i = 0; i < e.size(); ++i) {
+    double x = st.x[i] + c.lx / 3;
+    if (x >= c.lx) x -= c.lx;
+    st.x[i] = Real(x);
+  }
+  st.x.push();
+  const auto order_before = id_order(e);
+  e.rebuild();
+  const auto order_after = id_order(e);
+  EXPECT_NE(order_before, order_after);   // the reorder really moved particles
+  const auto after = springs(e);
+  EXPECT_EQ(before.size(), after.size());
+  int mismatches = 0;
+  for (const auto& [k, v] : before) {
+    auto it = after.find(k);
+    if (it == after.end() || it->second != v) ++mismatches;
+  }
+  EXPECT_EQ(mismatches, 0);
+}
+
+namespace {
+
+struct Sums {
+  double F[3] = {0, 0, 0}, L[3] = {0, 0, 0}, Fabs = 0, Labs = 0;
+};
+
+Sums force_sums(Engine& e) {
+  const Snapshot q = e.snapshot();
+  auto& st = e.store();
+  st.tx.pull(); st.ty.pull(); st.tz.pull(); st.id.pull();
+  std::map<std::int64_t, std::array<double, 3>> torque;
+  for (Index i = 0; i < e.size(); ++i) torque[st.id[i]] = {double(st.tx[i]), double(st.ty[i]), double(st.tz[i])};
+  Sums s;
+  for (std::size_t i = 0; i < q.x.size(); ++i) {
+    const double f[3] = {q.fx[i], q.fy[i], q.fz[i]}, r[3] = {q.x[i], q.y[i], q.z[i]};
+    const auto& t = torque[q.id[i]];
+    const double rxf[3] = {r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]};
+    for (int d = 0; d < 3; ++d) {
+      s.F[d] += f[d];
+      s.L[d] += rxf[d] + t[d];
+      s.Fabs += std::abs(f[d]);
+      s.Labs += std::abs(rxf[d]) + std::abs(t[d]);
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(PairForces, NewtonThirdLawAndAngularMomentumForEveryPairTerm) {
+  // Hertz, damping, tangential springs and bridges; rolling resistance is not a pair
+  // torque (it only stops rotation) and the plate is off, so sum F = 0 and
+  // sum (r x F + T) = 0 up to summation rounding.
+  Config c = packing_config(false, 4e-6, 4e-6);
+  c.bridge_enabled = true;
+  c.medium = "air";
+  Engine e(c, random_packing(300, 4e-6, 4e-6, 4e-6, 9, 0.2e-6, 0.3e-6, 0.05));
+  for (int i = 0; i < 50; ++i) e.step();
+  e.compute_forces();
+  const Sums s = force_sums(e);
+  EXPECT_GT(e.last_pair().contacts, 100);
+  const double tol = sizeof(Real) == 8 ? 1e-13 : 1e-5;
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_LT(std::abs(s.F[d]), tol * s.Fabs) << "force component " << d;
+    EXPECT_LT(std::abs(s.L[d]), tol * s.Labs) << "angular momentum component " << d;
+  }
+}
+
+TEST(PairForces, TwoParticlesFeelExactlyOppositeForces) {
+  Config c = bare();
+  c.friction = 0.2;
+  c.contact_viscosity = 0.1;
+  c.bridge_enabled = true;
+  c.medium = "air";
+  c.dt_fixed = 1e-10;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    Scene s;
+    add(s, 3e-6, 3e-6, 3e-6, 0.01 * u(rng), 0.01 * u(rng), 0.01 * u(rng), 1e4 * u(rng), 1e4 * u(rng), 1e4 * u(rng));
+    const double d = 2 * kR * (0.9 + 0.1 * std::abs(u(rng)));
+    double dir[3] = {u(rng), u(rng), u(rng)};
+    const double nd = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+    add(s, 3e-6 + d * dir[0] / nd, 3e-6 + d * dir[1] / nd, 3e-6 + d * dir[2] / nd, 0.01 * u(rng), 0.01 * u(rng),
+        0.01 * u(rng), 1e4 * u(rng), 1e4 * u(rng), 1e4 * u(rng));
+    Engine e(c, s);
+    for (int i = 0; i < 5; ++i) e.step();
+    const Snapshot q = e.snapshot();
+    ASSERT_NE(q.fx[0], 0.0);
+    EXPECT_EQ(q.fx[0], -q.fx[1]);
+    EXPECT_EQ(q.fy[0], -q.fy[1]);
+    EXPECT_EQ(q.fz[0], -q.fz[1]);
+  }
+}
+
+TEST(PairForces, CoincidentCentresGiveAFiniteDefinedForce) {
+  Config c = bare();
+  c.friction = 0.2;
+  c.contact_viscosity = 0.1;
+  Scene s;
+  add(s, 3e-6, 3e-6, 3e-6);
+  add(s, 3e-6, 3e-6, 3e-6);
+  Engine e(c, s);
+  const Snapshot q = e.snapshot();
+  EXPECT_TRUE(std::isfinite(q.fz[0]));
+  EXPECT_NE(q.fz[0], 0.0);
+  EXPECT_EQ(q.fz[0], -q.fz[1]);
+  EXPECT_EQ(q.fx[0], 0.0);
+  for (int i = 0; i < 10; ++i) e.step();
+  const Snapshot r = e.snapshot();
+  EXPECT_TRUE(std::isfinite(r.z[0]) && std::isfinite(r.z[1]));
+  EXPECT_GT(std::abs(r.z[0] - r.z[1]), 0.0);   // pushed apart along the defined normal
+}

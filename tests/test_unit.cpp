@@ -1,0 +1,142 @@
+// Unit tier: each contact evaluator against its formula, in seconds.
+#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
+#include "contact_bridge.hpp"
+#include "contact_friction.hpp"
+#include "contact_hertz.hpp"
+#include "contact_rolling.hpp"
+#include "contact_viscous.hpp"
+#include "drag.hpp"
+
+using namespace drydem;
+
+namespace {
+// Tolerances scale with the build's precision.
+constexpr double kEps = sizeof(Real) == 8 ? 1e-12 : 2e-6;
+}
+
+TEST(HertzLaw, StiffnessIsTheDerivativeOfTheForce) {
+  const Real E = 1.0667e7, R = 1.25e-7;
+  for (double h : {1e-10, 1e-9, 1e-8, 5e-8}) {
+    const double dh = h * 1e-4;
+    const double num = (hertz_force(E, R, Real(h + dh)) - hertz_force(E, R, Real(h - dh))) / (2 * dh);
+    EXPECT_NEAR(num / hertz_stiffness(E, R, Real(h)), 1.0, sizeof(Real) == 8 ? 1e-6 : 5e-2);
+    // f = (2/3) E sqrt(R) h^(3/2)
+    EXPECT_NEAR(hertz_force(E, R, Real(h)) / (2.0 / 3.0 * E * std::sqrt(R) * std::pow(h, 1.5)), 1.0, kEps * 10);
+  }
+}
+
+TEST(ViscousLaw, OpposesRelativeNormalVelocityAndScalesWithContactRadius) {
+  const Real eta = 0.1, R = 1.25e-7, h = 1e-8;
+  EXPECT_GT(viscous_normal_force(eta, R, h, Real(-0.1)), 0);   // approaching: pushed apart
+  EXPECT_LT(viscous_normal_force(eta, R, h, Real(0.1)), 0);    // separating: held back
+  // Units of a force: eta [Pa s] * sqrt(R h) [m] * v [m/s]; doubling h scales by sqrt(2).
+  EXPECT_NEAR(viscous_normal_force(eta, R, 2 * h, Real(0.1)) / viscous_normal_force(eta, R, h, Real(0.1)),
+              std::sqrt(2.0), kEps * 10);
+  EXPECT_NEAR(viscous_normal_force(eta, R, h, Real(0.1)), -0.1 * std::sqrt(1.25e-7 * 1e-8) * 0.1, 1e-20);
+}
+
+TEST(TangentialSpring, ElasticBelowTheCoulombLimit) {
+  Vec3 zeta{0, 0, 0};
+  const Vec3 n{0, 0, 1}, vt{1e-3, 0, 0};
+  const Real kt = 2, fn = 1e-6, mu = 0.2, dt = 1e-9;
+  const Vec3 ft = tangential_spring(zeta, n, vt, kt, fn, mu, dt);
+  EXPECT_NEAR(zeta.x, 1e-12, 1e-12 * kEps);
+  EXPECT_NEAR(ft.x, -kt * 1e-12, 2e-12 * kEps);
+  EXPECT_EQ(ft.y, 0);
+}
+
+TEST(TangentialSpring, StopsAtTheCoulombLimitWhenSliding) {
+  Vec3 zeta{0, 0, 0};
+  const Vec3 n{0, 0, 1};
+  const Real kt = 2, fn = 1e-6, mu = 0.2, dt = 1e-9;
+  for (int k = 0; k < 100; ++k) {
+    const Vec3 ft = tangential_spring(zeta, n, Vec3{3.0, -4.0, 0}, kt, fn, mu, dt);
+    if (k > 50) {
+      EXPECT_NEAR(norm(ft) / (mu * fn), 1.0, kEps * 10);
+      EXPECT_NEAR(norm(zeta) * kt / (mu * fn), 1.0, kEps * 10);
+      // The force opposes the sliding direction (3, -4)/5.
+      EXPECT_NEAR(ft.x / norm(ft), -0.6, kEps * 10);
+      EXPECT_NEAR(ft.y / norm(ft), 0.8, kEps * 10);
+    }
+  }
+}
+
+TEST(TangentialSpring, TurnsIntoTheTangentPlaneKeepingItsLength) {
+  Vec3 zeta{1e-9, 0, 1e-9};   // partly along the new normal
+  const Real len = norm(zeta);
+  tangential_spring(zeta, Vec3{0, 0, 1}, Vec3{0, 0, 0}, 1.0, 1.0, 1.0, 1e-9);
+  EXPECT_NEAR(norm(zeta) / len, 1.0, kEps * 10);
+  EXPECT_NEAR(zeta.z, 0.0, 1e-9 * kEps);
+}
+
+TEST(TangentialSpring, NoForceWithoutCompressiveLoad) {
+  Vec3 zeta{1e-9, 0, 0};
+  const Vec3 ft = tangential_spring(zeta, Vec3{0, 0, 1}, Vec3{1, 0, 0}, 1.0, -1e-6, 0.2, 1e-9);
+  EXPECT_EQ(norm(ft), 0);
+  EXPECT_EQ(norm(zeta), 0);
+}
+
+TEST(TangentialSpring, PairSwapGivesTheExactNegative) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 1000; ++k) {
+    Vec3 n{Real(u(rng)), Real(u(rng)), Real(u(rng))};
+    n = (Real(1) / norm(n)) * n;
+    Vec3 z1{Real(1e-9 * u(rng)), Real(1e-9 * u(rng)), Real(1e-9 * u(rng))};
+    Vec3 z2 = -z1;
+    const Vec3 vt{Real(u(rng)), Real(u(rng)), Real(u(rng))};
+    const Vec3 f1 = tangential_spring(z1, n, vt, 1.5, 1e-6, 0.2, 1e-9);
+    const Vec3 f2 = tangential_spring(z2, -n, -vt, 1.5, 1e-6, 0.2, 1e-9);
+    ASSERT_EQ(f1.x, -f2.x);
+    ASSERT_EQ(f1.y, -f2.y);
+    ASSERT_EQ(f1.z, -f2.z);
+    ASSERT_EQ(z1.x, -z2.x);
+  }
+}
+
+TEST(Rolling, StopNeverReversesAndIsFiniteAtRest) {
+  const Vec3 zero = rolling_stop(Vec3{0, 0, 0}, 1.0);
+  EXPECT_EQ(zero.x, 0);
+  EXPECT_EQ(zero.y, 0);
+  EXPECT_EQ(zero.z, 0);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 1000; ++k) {
+    const Vec3 w{Real(u(rng)), Real(u(rng)), Real(u(rng))};
+    const Real dw = Real(std::abs(u(rng)) * 2);
+    const Vec3 r = rolling_stop(w, dw);
+    ASSERT_GE(dot(r, w), 0);   // never reversed
+    ASSERT_NEAR(norm(r), std::max<double>(0, norm(w) - dw), 10 * kEps);
+  }
+  EXPECT_EQ(rolling_limit(0.3e-3, -1.0), 0);   // tensile contact: no resistance
+  EXPECT_NEAR(rolling_limit(0.3e-3, 2.0), 0.6e-3, 1e-3 * kEps);
+}
+
+TEST(LiquidBridge, RichefeuLawAgainstSeparation) {
+  const double Ri = 0.25e-6, Rj = 0.4e-6, Vb = 1e-20, gamma = 0.072;
+  const double kappa = 2 * M_PI * gamma, Rg = std::sqrt(Ri * Rj), r = Rj / Ri;
+  const double lambda = 0.9 * std::sqrt(Vb * (Ri + Rj) / (2 * r * Ri * Rj));
+  const double drupt = std::cbrt(Vb);
+  EXPECT_NEAR(bridge_lambda(Real(Ri), Real(Rj), Real(Vb)) / lambda, 1.0, 10 * kEps);
+  EXPECT_NEAR(bridge_force(Real(kappa), Real(Ri), Real(Rj), Real(-1e-8), Real(Vb), Real(drupt)) / (-kappa * Rg), 1.0,
+              10 * kEps);
+  for (double f : {0.0, 0.1, 0.5, 0.9, 1.0}) {
+    const double d = f * drupt;
+    EXPECT_NEAR(bridge_force(Real(kappa), Real(Ri), Real(Rj), Real(d), Real(Vb), Real(drupt)) /
+                    (-kappa * Rg * std::exp(-d / lambda)),
+                1.0, 100 * kEps);
+  }
+  EXPECT_EQ(bridge_force(Real(kappa), Real(Ri), Real(Rj), Real(drupt * 1.001), Real(Vb), Real(drupt)), 0);
+}
+
+TEST(Drag, ExactKickKeepsTerminalVelocityAndDecaysExponentially) {
+  const Real gamma = Real(1.0 / 5.5e-8), a = -9.81;
+  // Terminal velocity a / gamma is a fixed point for any step, even 100 relaxation times.
+  for (double h : {1e-10, 5.5e-8, 5.5e-6})
+    EXPECT_NEAR(drag_kick(a / gamma, a, gamma, Real(h)) / (a / gamma), 1.0, 10 * kEps);
+  const Real v = drag_kick(1.0, 0.0, gamma, Real(2 * 5.5e-8));
+  EXPECT_NEAR(v, std::exp(-2.0), 10 * kEps);
+  EXPECT_EQ(drag_kick(1.0, 2.0, 0.0, 0.5), 2.0);   // no drag: plain kick
+}

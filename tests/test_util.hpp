@@ -1,0 +1,54 @@
+// Helpers shared by the tests: a configuration with every term off, scenes built in code.
+#pragma once
+#include <cmath>
+#include <random>
+#include "config.hpp"
+#include "engine.hpp"
+#include "scene.hpp"
+
+namespace drydem::test {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kR = 0.25e-6;      // the paper's DEM radius, m
+constexpr double kRho = 4000;       // kg/m^3
+
+inline double sphere_mass(double R = kR, double rho = kRho) { return 4.0 / 3.0 * kPi * rho * R * R * R; }
+
+// Every force term off, no box, a fixed tiny step: tests switch on what they check.
+inline Config bare() {
+  Config c;
+  c.scene_kind = "file";
+  c.periodic = false;
+  c.gravity = false;
+  c.drag = false;
+  c.wall = false;
+  c.bridge_enabled = false;
+  c.friction = 0;
+  c.rolling_friction = 0;
+  c.contact_viscosity = 0;
+  c.dt_fixed = 1e-11;
+  c.skin = 2e-8;
+  c.progress = false;
+  return c;
+}
+
+inline void add(Scene& s, double x, double y, double z, double vx = 0, double vy = 0, double vz = 0,
+                double wx = 0, double wy = 0, double wz = 0, double R = kR) {
+  const double v[10] = {x, y, z, vx, vy, vz, wx, wy, wz, R};
+  s.push(static_cast<std::int64_t>(s.size()), -1, v);
+}
+
+// Random non-trivially overlapping packing in a box (periodic or not).
+inline Scene random_packing(int n, double lx, double ly, double lz, unsigned seed, double rmin = 0.2e-6,
+                            double rmax = 0.3e-6, double vscale = 0.01) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  Scene s;
+  for (int i = 0; i < n; ++i)
+    add(s, lx * u(rng), ly * u(rng), lz * u(rng), vscale * (u(rng) - 0.5), vscale * (u(rng) - 0.5),
+        vscale * (u(rng) - 0.5), 1e4 * (u(rng) - 0.5), 1e4 * (u(rng) - 0.5), 1e4 * (u(rng) - 0.5),
+        rmin + (rmax - rmin) * u(rng));
+  return s;
+}
+
+}  // namespace drydem::test

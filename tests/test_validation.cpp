@@ -1,0 +1,335 @@
+// Validation tier: the engine against analytic solutions (Hertz impact, restitution,
+// Coulomb friction on an incline, rolling resistance, Richefeu bridges, Stokes drag).
+#include <gtest/gtest.h>
+#include <cmath>
+#include "contact_hertz.hpp"
+#include "test_util.hpp"
+
+using namespace drydem;
+using namespace drydem::test;
+
+namespace {
+
+constexpr bool kDouble = sizeof(Real) == 8;
+
+struct Impact {
+  double duration = 0, max_overlap = 0, v_after = 0;
+};
+
+// Two equal spheres head-on at relative speed v (or one sphere onto the plate), elastic
+// unless eta > 0. Contact start and end are interpolated between steps.
+Impact head_on(double v, double eta, bool plate, double steps_per_contact = 4000) {
+  Config c = bare();
+  c.contact_viscosity = eta;
+  c.wall = plate;
+  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double m = sphere_mass();
+  const double meff = plate ? m : m / 2, Reff = plate ? kR : kR / 2;
+  const double k = 2.0 / 3.0 * E_eff * std::sqrt(Reff);
+  const double hmax = std::pow(5 * meff * v * v / (4 * k), 0.4);
+  c.dt_fixed = 2.94 * hmax / v / steps_per_contact;
+  Scene s;
+  const double gap = 2e-10;
+  if (plate) {
+    add(s, 5e-6, 5e-6, kR + gap, 0, 0, -v);
+  } else {
+    add(s, 5e-6 - kR - gap / 2, 5e-6, 5e-6, v / 2);
+    add(s, 5e-6 + kR + gap / 2, 5e-6, 5e-6, -v / 2);
+  }
+  Engine e(c, s);
+  auto overlap = [&](const Snapshot& q) { return plate ? kR - q.z[0] : 2 * kR - (q.x[1] - q.x[0]); };
+  Impact out;
+  double h_prev = overlap(e.snapshot()), t_prev = 0, t_start = -1, t_end = -1;
+  for (int it = 0; it < 100 * steps_per_contact && t_end < 0; ++it) {
+    e.step();
+    const Snapshot q = e.snapshot();
+    const double h = overlap(q);
+    if (h_prev <= 0 && h > 0) t_start = t_prev + (e.time() - t_prev) * (-h_prev) / (h - h_prev);
+    if (h_prev > 0 && h <= 0) t_end = t_prev + (e.time() - t_prev) * h_prev / (h_prev - h);
+    out.max_overlap = std::max(out.max_overlap, h);
+    h_prev = h;
+    t_prev = e.time();
+    out.v_after = plate ? q.vz[0] : q.vx[1] - q.vx[0];
+  }
+  EXPECT_GT(t_start, 0);
+  EXPECT_GT(t_end, t_start);
+  out.duration = t_end - t_start;
+  return out;
+}
+
+double hertz_duration(double hmax, double v) {
+  // t_c = 2 (h_max / v) int_0^1 (1 - x^(5/2))^(-1/2) dx = 2 (h_max / v) G(7/5) G(1/2) / G(9/10)
+  return 2 * hmax / v * std::tgamma(1.4) * std::tgamma(0.5) / std::tgamma(0.9);
+}
+
+}  // namespace
+
+TEST(HertzHeadOn, ContactTimeAndMaxOverlapMatchTheory) {
+  const double v = 0.1, m = sphere_mass();
+  const double E_eff = 1e7 / (1 - 0.0625);
+  const double k = 2.0 / 3.0 * E_eff * std::sqrt(kR / 2);
+  const double hmax = std::pow(5 * (m / 2) * v * v / (4 * k), 0.4);
+  const Impact r = head_on(v, 0, false);
+  EXPECT_NEAR(r.max_overlap / hmax, 1.0, 0.01) << "h_max " << r.max_overlap << " theory " << hmax;
+  EXPECT_NEAR(r.duration / hertz_duration(hmax, v), 1.0, 0.01)
+      << "t_c " << r.duration << " theory " << hertz_duration(hmax, v);
+}
+
+TEST(HertzHeadOn, ContactTimeAndMaxOverlapAgainstThePlateMatchTheory) {
+  const double v = 0.05, m = sphere_mass();
+  const double E_eff = 1e7 / (1 - 0.0625);
+  const double k = 2.0 / 3.0 * E_eff * std::sqrt(kR);
+  const double hmax = std::pow(5 * m * v * v / (4 * k), 0.4);
+  const Impact r = head_on(v, 0, true);
+  EXPECT_NEAR(r.max_overlap / hmax, 1.0, 0.01);
+  EXPECT_NEAR(r.duration / hertz_duration(hmax, v), 1.0, 0.01);
+}
+
+TEST(Restitution, DecreasesMonotonicallyWithContactViscosity) {
+  double prev = 2;
+  for (double eta : {0.0, 0.002, 0.005, 0.01, 0.02}) {
+    const Impact r = head_on(0.1, eta, false, 2000);
+    const double e = r.v_after / 0.1;
+    EXPECT_LT(e, prev) << "eta " << eta;
+    EXPECT_GT(e, 0) << "eta " << eta;
+    prev = e;
+  }
+}
+
+TEST(Restitution, ElasticImpactConservesEnergy) {
+  // Velocity Verlet on the Hertz law with 4000 steps per contact: |e - 1| < 1e-5.
+  const Impact r = head_on(0.1, 0, false);
+  EXPECT_NEAR(r.v_after / 0.1, 1.0, kDouble ? 1e-5 : 1e-3);
+}
+
+namespace {
+
+struct Incline {
+  double dx = 0, vx = 0, accel = 0, spring_over_limit = 0, wy_min = 0;
+};
+
+// A sphere resting on the plate under gravity tilted by alpha (the plate's frame).
+// Rolling resistance locks its rotation, so it behaves like a block.
+Incline incline(double tan_alpha, double T) {
+  Config c = bare();
+  c.wall = true;
+  c.gravity = true;
+  c.friction = 0.2;
+  c.rolling_friction = 0.3e-3;
+  c.contact_viscosity = 0.1;
+  c.dt_fixed = 0;
+  c.safety = 0.02;
+  const double g = 1e3, a = std::atan(tan_alpha);
+  c.gx = g * std::sin(a);
+  c.gz = -g * std::cos(a);
+  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double m = sphere_mass();
+  const double h_eq = std::pow(m * g * std::cos(a) / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);
+  Scene s;
+  add(s, 5e-6, 5e-6, kR - h_eq);
+  Engine e(c, s);
+  Incline out;
+  double v_half = 0, t_half = 0;
+  bool half = false;
+  while (e.time() < T) {
+    e.step();
+    if (!half && e.time() >= T / 2) {
+      const Snapshot q = e.snapshot();
+      v_half = q.vx[0];
+      t_half = e.time();
+      half = true;
+    }
+  }
+  const Snapshot q = e.snapshot();
+  out.dx = q.x[0] - 5e-6;
+  out.vx = q.vx[0];
+  out.accel = (q.vx[0] - v_half) / (e.time() - t_half);
+  out.wy_min = q.wy[0];
+  // Spring against the plate relative to the Coulomb limit mu m g cos(alpha).
+  auto& st = e.store();
+  st.wzx.pull(); st.wzy.pull(); st.wzz.pull();
+  const double h = kR - q.z[0];
+  const double kt = 8.0 / 3.0 * (c.youngs_modulus / (2 * (1 + c.poisson_ratio))) * std::sqrt(kR * h);
+  const double z = std::sqrt(double(st.wzx[0]) * st.wzx[0] + double(st.wzy[0]) * st.wzy[0] + double(st.wzz[0]) * st.wzz[0]);
+  out.spring_over_limit = kt * z / (c.friction * m * g * std::cos(a));
+  return out;
+}
+
+}  // namespace
+
+TEST(Friction, SphereOnInclineSticksBelowTheCoulombThreshold) {
+  const double T = 1e-4;
+  const Incline r = incline(0.15, T);
+  // Sliding freely it would have moved 0.5 g sin(a) T^2 ~ 7e-7 m; stuck, only the spring's
+  // elastic give (about m g sin(a) / k_t ~ 2e-12 m).
+  EXPECT_LT(std::abs(r.dx), 1e-10);
+  EXPECT_LT(r.spring_over_limit, 1.0);
+}
+
+TEST(Friction, SphereOnInclineSlidesAboveItWithCoulombDeceleration) {
+  const double T = 1e-4, g = 1e3, a = std::atan(0.3);
+  const Incline r = incline(0.3, T);
+  const double theory = g * (std::sin(a) - 0.2 * std::cos(a));
+  EXPECT_NEAR(r.accel / theory, 1.0, 0.01) << "measured " << r.accel << " theory " << theory;
+  // While sliding the spring sits at the Coulomb limit.
+  EXPECT_NEAR(r.spring_over_limit, 1.0, 0.01);
+}
+
+TEST(Rolling, RollingSphereIsBroughtToRestAndStaysAtRest) {
+  Config c = bare();
+  c.wall = true;
+  c.gravity = true;
+  c.gz = -1e3;
+  c.friction = 0.2;
+  c.rolling_friction = 0.3e-3;
+  c.contact_viscosity = 0.1;
+  c.dt_fixed = 0;
+  const double m = sphere_mass();
+  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double h_eq = std::pow(m * 1e3 / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);
+  const double v0 = 0.005;
+  Scene s;
+  add(s, 5e-6, 5e-6, kR - h_eq, v0, 0, 0, 0, v0 / kR, 0);   // rolling without slip
+  Engine e(c, s);
+  double wy_min = 1e300, wy_prev = v0 / kR;
+  bool reversed = false;
+  while (e.time() < 2e-4) {
+    e.step();
+    const Snapshot q = e.snapshot();
+    wy_min = std::min(wy_min, q.wy[0]);
+    if (q.wy[0] * wy_prev < 0) reversed = true;
+    if (q.wy[0] != 0) wy_prev = q.wy[0];
+    ASSERT_TRUE(std::isfinite(q.wy[0]) && std::isfinite(q.vx[0]));
+  }
+  EXPECT_FALSE(reversed);
+  EXPECT_GE(wy_min, 0.0);
+  Snapshot q = e.snapshot();
+  // Sliding with rotation locked, friction stops it after v0 / (mu g) = 2.5e-5 s. What is
+  // left is the undamped tangential spring's oscillation: amplitude mu m g / k_t ~ 2.4e-12 m,
+  // speed amplitude ~ 2e-5 m/s, so "at rest" is |v| < 1 % of v0 and x within 1e-11 m.
+  EXPECT_LT(std::abs(q.vx[0]), 0.01 * v0);
+  EXPECT_EQ(q.wy[0], 0.0);
+  const double x_rest = q.x[0];
+  double drift = 0;
+  while (e.time() < 3e-4) {
+    e.step();
+    drift = std::max(drift, std::abs(e.snapshot().x[0] - x_rest));
+  }
+  q = e.snapshot();
+  EXPECT_LT(drift, 1e-11);   // stays at rest
+  EXPECT_EQ(q.wx[0], 0.0);
+  EXPECT_EQ(q.wy[0], 0.0);
+}
+
+TEST(Rolling, NoNaNAtZeroAngularVelocity) {
+  Config c = bare();
+  c.wall = true;
+  c.gravity = true;
+  c.rolling_friction = 0.3e-3;
+  c.friction = 0.2;
+  c.dt_fixed = 1e-9;
+  Scene s;
+  add(s, 5e-6, 5e-6, kR * 0.999);
+  Engine e(c, s);
+  for (int i = 0; i < 100; ++i) e.step();
+  const Snapshot q = e.snapshot();
+  EXPECT_EQ(q.wx[0], 0.0);
+  EXPECT_EQ(q.wy[0], 0.0);
+  EXPECT_EQ(q.wz[0], 0.0);
+  EXPECT_TRUE(std::isfinite(q.z[0]));
+}
+
+TEST(LiquidBridge, ForceAgainstSeparationEqualsRichefeu) {
+  const double Ri = 0.25e-6, Rj = 0.4e-6;
+  Config c = bare();
+  c.bridge_enabled = true;
+  c.medium = "air";
+  const double Vb = c.bridge_volume, kappa = 2 * M_PI * c.surface_tension;
+  const double lambda = 0.9 * std::sqrt(Vb * (Ri + Rj) / (2 * (Rj / Ri) * Ri * Rj));
+  const double drupt = std::cbrt(Vb), kR_ = kappa * std::sqrt(Ri * Rj);
+  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  for (double delta : {-0.02 * Ri, -1e-12, 0.0, 0.1 * drupt, 0.5 * drupt, 0.98 * drupt, 1.02 * drupt, 3 * drupt}) {
+    Scene s;
+    add(s, 2e-6, 5e-6, 5e-6, 0, 0, 0, 0, 0, 0, Ri);
+    add(s, 2e-6 + Ri + Rj + delta, 5e-6, 5e-6, 0, 0, 0, 0, 0, 0, Rj);
+    Engine e(c, s);
+    const Snapshot q = e.snapshot();
+    // Force on the left particle along +x (towards the right one): attraction is positive.
+    double expect = 0;
+    if (delta < 0) {
+      const double h = -delta;
+      expect = kR_ - 2.0 / 3.0 * E_eff * std::sqrt(Ri * Rj / (Ri + Rj)) * std::pow(h, 1.5);
+    } else if (delta <= drupt) {
+      expect = kR_ * std::exp(-delta / lambda);
+    }
+    if (expect == 0) {
+      EXPECT_EQ(q.fx[0], 0.0) << "delta " << delta;
+    } else {
+      EXPECT_NEAR(q.fx[0] / expect, 1.0, kDouble ? 1e-6 : 1e-3) << "delta " << delta;
+    }
+    EXPECT_EQ(q.fx[1], -q.fx[0]);
+  }
+}
+
+TEST(LiquidBridge, ActsOnlyBetweenDriedParticles) {
+  Config c = bare();
+  c.bridge_enabled = true;
+  c.medium = "water";   // all wet: no bridge
+  Scene s;
+  add(s, 2e-6, 5e-6, 5e-6);
+  add(s, 2e-6 + 2 * kR + 1e-9, 5e-6, 5e-6);
+  Engine wet(c, s);
+  EXPECT_EQ(wet.snapshot().fx[0], 0.0);
+  c.medium = "air";
+  Engine dry(c, s);
+  EXPECT_GT(dry.snapshot().fx[0], 0.0);
+}
+
+TEST(Drag, TerminalVelocityMatchesStokesWithStepsFarLongerThanRelaxation) {
+  Config c = bare();
+  c.gravity = true;
+  c.drag = true;
+  const double m = sphere_mass(), tau = m / (6 * kPi * c.viscosity_water * kR);
+  c.dt_fixed = 10 * tau;
+  Scene s;
+  add(s, 5e-6, 5e-6, 5e-6);
+  Engine e(c, s);
+  for (int i = 0; i < 20; ++i) e.step();
+  EXPECT_NEAR(e.snapshot().vz[0] / (-9.81 * tau), 1.0, kDouble ? 1e-9 : 1e-5);
+}
+
+TEST(Drag, VelocityDecaysExponentiallyAtAnyStep) {
+  for (double ratio : {0.01, 1.0, 30.0}) {
+    Config c = bare();
+    c.drag = true;
+    c.medium = "air";
+    const double m = sphere_mass(), tau = m / (6 * kPi * c.viscosity_air * kR);
+    c.dt_fixed = ratio * tau;
+    Scene s;
+    add(s, 5e-6, 5e-6, 5e-6, 1e-3, -2e-3, 0);
+    Engine e(c, s);
+    const int n = ratio < 1 ? 200 : 3;
+    for (int i = 0; i < n; ++i) e.step();
+    const Snapshot q = e.snapshot();
+    const double expect = std::exp(-e.time() / tau);
+    EXPECT_NEAR(q.vx[0] / (1e-3 * expect), 1.0, kDouble ? 1e-9 : 1e-4) << "dt/tau " << ratio;
+    EXPECT_NEAR(q.vy[0] / (-2e-3 * expect), 1.0, kDouble ? 1e-9 : 1e-4) << "dt/tau " << ratio;
+  }
+}
+
+TEST(TimeStep, ReportsTheActiveBoundAndStaysBoundedWithoutContacts) {
+  Config c = bare();
+  c.dt_fixed = 0;
+  c.dt_max = 1e-7;
+  Scene s;
+  add(s, 5e-6, 5e-6, 5e-6);
+  Engine e(c, s);
+  for (int i = 0; i < 10; ++i) e.step();
+  EXPECT_LE(e.dt(), 1e-7);
+  EXPECT_GT(e.dt(), 0);
+  // A free particle with no contacts: a_max = 0, the paper's rule is unbounded; the
+  // contact bound (at the overlap floor) or the ceiling must hold.
+  const auto& b = e.bound_counts();
+  EXPECT_EQ(b[static_cast<int>(DtBound::Paper)], 0);
+  EXPECT_EQ(b[static_cast<int>(DtBound::Fixed)], 0);
+}

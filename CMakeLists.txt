@@ -70,19 +70,25 @@ if(NOT DRYDEM_OFFLOAD STREQUAL "OFF")
   list(APPEND DRYDEM_DEFS DRYDEM_OFFLOAD=1)
 endif()
 
-# Kernels: device code, one pipeline stage a file. Compiled with the offload flags.
-add_library(drydem_kernels STATIC
+# Shared vocabulary of host and kernels: includes, definitions, the OpenMP link flags.
+add_library(drydem_core INTERFACE)
+target_include_directories(drydem_core INTERFACE include kernels)
+target_compile_definitions(drydem_core INTERFACE ${DRYDEM_DEFS})
+target_compile_options(drydem_core INTERFACE -fopenmp)
+target_link_options(drydem_core INTERFACE ${DRYDEM_OMP_LINK})
+
+# Kernels: device code, one pipeline stage a file, compiled with the offload flags. An
+# OBJECT library: clang-19's linker wrapper does not register device images that arrive
+# inside a static archive, so the objects go straight into each executable (see below).
+add_library(drydem_kernels OBJECT
   kernels/device_memory.cpp
   kernels/integrate.cpp
   kernels/cell_sort.cpp
   kernels/neighbor_build.cpp
   kernels/pair_forces.cpp
   kernels/reorder.cpp)
-target_include_directories(drydem_kernels PUBLIC include kernels)
-target_compile_definitions(drydem_kernels PUBLIC ${DRYDEM_DEFS})
+target_link_libraries(drydem_kernels PUBLIC drydem_core)
 target_compile_options(drydem_kernels PRIVATE ${DRYDEM_OMP_FLAGS} -Wall -Wextra)
-target_compile_options(drydem_kernels INTERFACE -fopenmp)
-target_link_options(drydem_kernels PUBLIC ${DRYDEM_OMP_LINK})
 
 # Host driver: CLI, config, scenes, output, time step.
 add_library(drydem_host STATIC
@@ -94,8 +100,11 @@ add_library(drydem_host STATIC
   host/info.cpp)
 set_source_files_properties(host/run.cpp PROPERTIES COMPILE_OPTIONS "-Wno-unused-label")
 target_include_directories(drydem_host PUBLIC host ${HDF5_INCLUDE_DIRS})
-target_link_libraries(drydem_host PUBLIC drydem_kernels Eigen3::Eigen CLI11::CLI11
+target_link_libraries(drydem_host PUBLIC drydem_core Eigen3::Eigen CLI11::CLI11
                       nlohmann_json::nlohmann_json spdlog::spdlog ${HDF5_C_LIBRARIES})
+# Every executable that links drydem_host gets the kernel objects linked in directly.
+target_sources(drydem_host INTERFACE $<TARGET_OBJECTS:drydem_kernels>)
+add_dependencies(drydem_host drydem_kernels)
 
 add_executable(drydem host/main.cpp)
 target_link_libraries(drydem PRIVATE drydem_host)

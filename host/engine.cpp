@@ -1,5 +1,6 @@
 #include "engine.hpp"
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -123,8 +124,13 @@ void Engine::rebuild() {
     g.nx = g.ny = 1;
     g.cx = g.cy = Real(std::numeric_limits<float>::max());
   }
-  g.nz = std::max<Index>(1, Index((zhi - zlo) / cell) + 1);
-  g.cz = Real(cell);
+  // Open top: particles flung far up must not blow up the grid, so the number of layers is
+  // capped and the layers grow instead (a cell may be larger than the cutoff, never smaller).
+  const double range = zhi - zlo;
+  const double layers = std::floor(range / cell) + 1;
+  const double max_layers = std::max(1.0, 4.0 * n / std::max<double>(1, double(g.nx) * g.ny) + 16);
+  g.nz = Index(std::min(layers, max_layers));
+  g.cz = Real(std::max(cell, range / g.nz * (1 + 1e-9)));
   g.zlo = Real(zlo);
   grid_ = g;
   const Index nc = g.cells();
@@ -201,7 +207,9 @@ void Engine::step() {
   const StepParams s0 = step_params();
   const Real disp2 = kick_drift(feat_, store_.view(), box_, s0);
   time_ += dt_;
-  if (!(disp2 <= Real(0.25 * cfg_.skin * cfg_.skin))) rebuild();   // NaN also rebuilds, then fails below
+  // Rebuild when any particle moved more than half the skin. A non-finite displacement
+  // skips it: the kick below finds the bad particle and stops the run.
+  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.skin * cfg_.skin)) rebuild();
   const StepParams s1 = step_params();   // the front at the new time
   pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s1);
   kick_ = kick(feat_, store_.view(), s1);
@@ -219,13 +227,14 @@ void Engine::check_finite() {
                         store_.wx[i], store_.wy[i], store_.wz[i], store_.fx[i], store_.fy[i], store_.fz[i]};
     for (double q : v)
       if (!std::isfinite(q)) {
-        throw NonFiniteError("particle " + std::to_string(store_.id[i]) + " has a non-finite state at step " +
-                                 std::to_string(steps_) + " (t = " + std::to_string(time_) +
-                                 " s): position (" + std::to_string(store_.x[i]) + ", " +
-                                 std::to_string(store_.y[i]) + ", " + std::to_string(store_.z[i]) +
-                                 "), force (" + std::to_string(store_.fx[i]) + ", " +
-                                 std::to_string(store_.fy[i]) + ", " + std::to_string(store_.fz[i]) + ")",
-                             steps_, store_.id[i]);
+        char msg[512];
+        std::snprintf(msg, sizeof msg,
+                      "particle %lld has a non-finite state at step %lld (t = %.6g s): position (%.6g, %.6g, %.6g) m, "
+                      "velocity (%.6g, %.6g, %.6g) m/s, force (%.6g, %.6g, %.6g) N",
+                      static_cast<long long>(store_.id[i]), steps_, time_, double(store_.x[i]), double(store_.y[i]),
+                      double(store_.z[i]), double(store_.vx[i]), double(store_.vy[i]), double(store_.vz[i]),
+                      double(store_.fx[i]), double(store_.fy[i]), double(store_.fz[i]));
+        throw NonFiniteError(msg, steps_, store_.id[i]);
       }
   }
   throw NonFiniteError("a non-finite state at step " + std::to_string(steps_), steps_, -1);

@@ -88,6 +88,26 @@ void RunOutput::frame(const Snapshot& s) {
   hid_t g = H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   if (g < 0) throw OutputError("HDF5: cannot create group " + name);
   attr_double(g, "time", s.time);
+  write_fields(g, s);
+  H5Gclose(g);
+  H5Fflush(file_, H5F_SCOPE_GLOBAL);
+  frame_times_.push_back(s.time);
+  frame_sizes_.push_back(s.x.size());
+}
+
+void RunOutput::failure_state(const Snapshot& s, long long step, std::int64_t particle) {
+  hid_t g = H5Gcreate2(file_, "/failure", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  if (g < 0) throw OutputError("HDF5: cannot create group /failure");
+  attr_double(g, "time", s.time);
+  attr_double(g, "step", double(step));
+  attr_double(g, "particle", double(particle));
+  write_fields(g, s);
+  H5Gclose(g);
+  H5Fflush(file_, H5F_SCOPE_GLOBAL);
+}
+
+void RunOutput::write_fields(long long group, const Snapshot& s) {
+  const hid_t g = group;
   const std::pair<const char*, const std::vector<double>*> fields[] = {
       {"x", &s.x}, {"y", &s.y}, {"z", &s.z}, {"vx", &s.vx}, {"vy", &s.vy}, {"vz", &s.vz},
       {"wx", &s.wx}, {"wy", &s.wy}, {"wz", &s.wz}, {"fx", &s.fx}, {"fy", &s.fy}, {"fz", &s.fz},
@@ -96,10 +116,6 @@ void RunOutput::frame(const Snapshot& s) {
   write_1d_i64(g, "id", s.id);
   std::vector<std::int64_t> body(s.body.begin(), s.body.end());
   write_1d_i64(g, "body", body);
-  H5Gclose(g);
-  H5Fflush(file_, H5F_SCOPE_GLOBAL);
-  frame_times_.push_back(s.time);
-  frame_sizes_.push_back(s.x.size());
 }
 
 void RunOutput::sample(const std::vector<std::pair<std::string, double>>& values) {

@@ -23,6 +23,8 @@ class RunOutput {
   RunOutput& operator=(const RunOutput&) = delete;
 
   void frame(const Snapshot& s);
+  // The state at which a run failed, as /failure with the same fields as a frame.
+  void failure_state(const Snapshot& s, long long step, std::int64_t particle);
   // One sample of every series; names must be the same at each call.
   void sample(const std::vector<std::pair<std::string, double>>& values);
   // Writes the series and the XDMF; on success renames run.h5.partial to run.h5.
@@ -38,6 +40,7 @@ class RunOutput {
   std::vector<std::string> series_names_;
   std::vector<std::vector<double>> series_;
   bool finished_ = false;
+  void write_fields(long long group, const Snapshot& s);
 };
 
 // Writes text to dir/name through a temporary file and a rename.

@@ -134,6 +134,9 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     out->sample(series_row(E));
   } catch (const NonFiniteError& e) {
     if (tty) std::fprintf(stderr, "\n");
+    // The frames written so far are the good ones; the bad state goes to /failure for
+    // diagnosis, outside /frames.
+    try { out->failure_state(E.snapshot(), e.step, e.particle); } catch (...) {}
     status = "failed";
     message = e.what();
     code = kExitNonFinite;
@@ -171,6 +174,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
                 {"contacts_per_particle", n ? double(E.last_pair().contacts) / n : 0.0},
                 {"dt_s", E.dt()}};
   s["frames"] = out->frames();
+  if (code == kExitNonFinite) s["last_good_frame_time_s"] = last_frame;
   s["files"] = {{"h5", code == kExitOk ? "run.h5" : "run.h5.partial"}, {"xdmf", code == kExitOk ? "run.xdmf" : ""},
                 {"config", "config.toml"}, {"log", "run.log"}};
   try {

@@ -180,3 +180,30 @@ TEST(Cli, InfoReportsBackendPrecisionAndScene) {
   EXPECT_TRUE(js["scene"]["pair_terms"]["bridges"].get<bool>());
   EXPECT_EQ(run_cli("frobnicate").code, 2);
 }
+
+TEST(Cli, NonFiniteStateStopsWithExit3NamingParticleAndStep) {
+  // Absurd gravity drives the spheres deep into the plate: the Hertz force overflows to inf.
+  const fs::path d = scratch("nan");
+  write(d / "s.csv",
+        "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n"
+        "1,-1,3e-06,3e-06,3e-06,0,0,0,0,0,0,2.5e-07\n"
+        "2,-1,3.01e-06,3e-06,3e-06,0,0,0,0,0,0,2.5e-07\n");
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet +
+                          "[time]\ndt = 1e-3\n[output]\nframe_interval = 1e-3\n");
+  const Result r = run_cli("run " + (d / "c.toml").string() +
+                           " --run.max_time 1 --wall.enabled true --gravity.enabled true --gravity.gz -1e300 --out " +
+                           (d / "out").string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("non-finite"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("at step"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("particle "), std::string::npos) << r.output;
+  const auto j = nlohmann::json::parse(std::ifstream(d / "out" / "summary.json"));
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_FALSE(fs::exists(d / "out" / "run.h5"));   // never looks complete
+  ASSERT_TRUE(fs::exists(d / "out" / "run.h5.partial"));
+  hid_t f = H5Fopen((d / "out" / "run.h5.partial").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  EXPECT_GT(H5Lexists(f, "/failure", H5P_DEFAULT), 0);
+  EXPECT_GT(H5Lexists(f, "/frames/0", H5P_DEFAULT), 0);
+  H5Fclose(f);
+}

@@ -7,6 +7,7 @@ set(DRYDEM_PRECISION "double" CACHE STRING "Floating-point type of the particle 
 set_property(CACHE DRYDEM_PRECISION PROPERTY STRINGS double float)
 set(DRYDEM_NVPTX_ARCH "sm_90" CACHE STRING "GPU architecture of the NVPTX build")
 set(DRYDEM_CUDA_PATH "/usr/local/cuda" CACHE PATH "CUDA toolkit that provides ptxas for the NVPTX build")
+set(DRYDEM_HOST_ARCH "x86-64-v3" CACHE STRING "Host CPU target for -march (x86-64-v3: AVX2 and FMA; empty: compiler default)")
 option(DRYDEM_TESTS "Build the GoogleTest suite" ON)
 option(DRYDEM_BENCHMARKS "Build the benchmark programs" ON)
 
@@ -88,7 +89,12 @@ add_library(drydem_kernels OBJECT
   kernels/pair_forces.cpp
   kernels/reorder.cpp)
 target_link_libraries(drydem_kernels PUBLIC drydem_core)
-target_compile_options(drydem_kernels PRIVATE ${DRYDEM_OMP_FLAGS} -Wall -Wextra)
+# -fno-math-errno: sqrt and friends become single instructions that can be shared.
+target_compile_options(drydem_kernels PRIVATE ${DRYDEM_OMP_FLAGS} -fno-math-errno -Wall -Wextra)
+if(DRYDEM_HOST_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  # Host code only: the offload device pass gets its own target.
+  target_compile_options(drydem_kernels PRIVATE -Xarch_host -march=${DRYDEM_HOST_ARCH})
+endif()
 
 # Host driver: CLI, config, scenes, output, time step.
 add_library(drydem_host STATIC

@@ -101,6 +101,8 @@ void add_config_options(CLI::App& app, Config& c) {
   flag("--time.paper_rule", c.paper_rule, "include the paper's dt = sqrt(min R / |a_max|)");
   opt("--neighbor.skin", c.skin, "Verlet skin, m")->check(kPositive);
   opt("--neighbor.max_neighbors", c.max_neighbors, "initial neighbour slots per particle")->check(kAtLeastOne);
+  opt("--neighbor.list", c.neighbor_list, "neighbour list: full, half (host backend only) or auto (half on the host)")
+      ->check(CLI::IsMember({"auto", "full", "half"}));
   opt("--run.max_time", c.max_time, "simulated time to run, s")->check(kPositive);
   opt("--run.max_steps", c.max_steps, "step limit (0: none)")->check(kNonNegative);
   opt("--run.threads", c.threads, "OpenMP threads (0: default)")->check(kNonNegative);

@@ -65,6 +65,7 @@ struct Config {
   // [neighbor]
   double skin = 5e-8;                // m
   int max_neighbors = 32;            // initial slots per particle (grown on overflow)
+  std::string neighbor_list = "auto"; // full, half (host backend only) or auto (half on the host)
   // [run]
   double max_time = 1e-5;            // s of simulated time
   long long max_steps = 0;           // 0: no step limit

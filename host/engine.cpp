@@ -39,6 +39,7 @@ void NeighborList::allocate(Index n, Index max_nb) {
 NeighborView NeighborList::view() const {
   NeighborView v;
   v.n = n_; v.max_nb = max_nb_;
+  v.half = half;
   v.nbr = nbr.device(); v.count = count.device();
   v.zx = zx.device(); v.zy = zy.device(); v.zz = zz.device();
   v.flag = flag.device();
@@ -83,6 +84,9 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
   if (cfg.periodic && (cfg.lx < 2 * reach || cfg.ly < 2 * reach))
     throw ConfigError("box.lx/box.ly: the periodic box must be at least twice the neighbour reach (" +
                       std::to_string(2 * reach) + " m: two diameters + bridge rupture distance + skin)");
+  if (cfg.neighbor_list == "half" && !half_list_supported())
+    throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
+  nl_.half = nl_old_.half = cfg.neighbor_list == "half" || (cfg.neighbor_list == "auto" && half_list_supported());
   store_.push_all();
   nl_.allocate(n, cfg.max_neighbors);
   nl_old_.allocate(n, 1);

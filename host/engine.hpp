@@ -22,6 +22,7 @@ struct NonFiniteError : std::runtime_error {
 class NeighborList {
  public:
   void allocate(Index n, Index max_nb);
+  bool half = false;
   NeighborView view() const;
   Index n() const { return n_; }
   Index max_nb() const { return max_nb_; }
@@ -70,6 +71,7 @@ class Engine {
   const Config& config() const { return cfg_; }
   Index size() const { return store_.size(); }
   Index max_neighbors() const { return nl_.max_nb(); }
+  bool half_list() const { return nl_.half; }
   double cutoff_extra() const { return extra_cut_; }
   double min_radius() const { return rmin_; }
   // Sum of spring lengths over all slots and the plate (history checks in tests).

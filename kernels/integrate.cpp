@@ -34,8 +34,12 @@ inline Real wrap(Real x, Real L) {
   return x >= L ? x - L : x;   // floor rounding can leave x == L
 }
 
+// Minimum image for coordinates wrapped into [0, L): one compare instead of a rounding
+// division, and exactly antisymmetric in d.
 inline Real min_image(Real d, Real L, bool periodic) {
-  return periodic ? d - L * std::rint(d / L) : d;
+  if (!periodic) return d;
+  const Real half = Real(0.5) * L;
+  return d > half ? d - L : (d < -half ? d + L : d);
 }
 
 }  // namespace

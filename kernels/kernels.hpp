@@ -2,7 +2,9 @@
 // pair_forces, reorder, integrate). Host code calls these; each runs as one offloaded
 // region (or host OpenMP loop) over device-resident data.
 #pragma once
+#include <array>
 #include <cstdint>
+#include <utility>
 #include "drydem/params.hpp"
 #include "drydem/store.hpp"
 
@@ -20,6 +22,7 @@ struct CellGrid {
 // neighbouring particles read neighbouring addresses on a GPU.
 struct NeighborView {
   Index n = 0, max_nb = 0;
+  bool half = false;     // host only: each pair once, at the smaller index
   Index* nbr;            // neighbour index per slot
   Index* count;          // neighbours of each particle (may exceed max_nb: overflow)
   Real *zx, *zy, *zz;    // tangential spring per slot, m
@@ -40,16 +43,20 @@ void gather_index(const Index* src, Index* dst, const Index* perm, Index n);
 void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index n);
 
 // neighbor_build: particles already reordered by cell. Stores x0 for the skin check.
+// nl.half keeps only neighbours of larger index.
 // Returns the largest neighbour count (> max_nb means overflow: grow and rebuild).
 Index neighbor_build(ParticleView p, CellGrid g, Box box,
                      const Index* cell_start, NeighborView nl, Real skin, Real extra_cut);
 // Lowest and highest particle centre (the z extent of the cell grid).
 void z_range(ParticleView p, Real* lo, Real* hi);
 // Carries tangential springs and bridge flags from the old list (old particle indices)
-// into the new one by matching neighbour identities; perm maps new -> old index.
+// into the new one by matching neighbour identities; perm maps new -> old index. A pair a
+// half list stored under its other particle is found there, its spring negated.
 void carry_history(NeighborView nl, NeighborView old, const Index* perm);
 
-// pair_forces: one thread per particle over its full neighbour list, plus the plate.
+// True where pair_forces has the half-list traversal (the host backend).
+bool half_list_supported();
+// pair_forces: one thread per particle over its neighbour list, plus the plate.
 // Writes f, t, roll once per particle and updates the springs. Returns max overlap / R.
 struct PairOut {
   Real max_overlap_ratio = 0;   // max h / min(R_i, R_j) over contacts (plate included)

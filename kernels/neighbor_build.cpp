@@ -10,8 +10,12 @@ namespace {
 
 inline Index clampi(Index v, Index lo, Index hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
+// Minimum image for coordinates wrapped into [0, L): one compare instead of a rounding
+// division, and exactly antisymmetric in d.
 inline Real min_image(Real d, Real L, bool periodic) {
-  return periodic ? d - L * std::rint(d / L) : d;
+  if (!periodic) return d;
+  const Real half = Real(0.5) * L;
+  return d > half ? d - L : (d < -half ? d + L : d);
 }
 
 // Periodic dimension with n cells: the distinct neighbour offsets are {-1, 0, 1} for n >= 3,
@@ -48,7 +52,7 @@ Index neighbor_build(ParticleView p, CellGrid g, Box box, const Index* cell_star
           const Index x = (cx + ox + g.nx) % g.nx;
           const Index c = (z * g.ny + y) * g.nx + x;
           for (Index j = cell_start[c]; j < cell_start[c + 1]; ++j) {
-            if (j == i) continue;
+            if (j == i || (nl.half && j < i)) continue;
             if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
             const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
             const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
@@ -80,11 +84,23 @@ void carry_history(NeighborView nl, NeighborView old, const Index* perm) {
       const Index oj = perm[nl.nbr[s]];
       Real zx = 0, zy = 0, zz = 0;
       std::uint8_t fl = 0;
+      bool found = false;
       for (Index q = 0; q < ocnt; ++q) {
         const Index os = q * old.n + oi;
         if (old.nbr[os] == oj) {
           zx = old.zx[os]; zy = old.zy[os]; zz = old.zz[os]; fl = old.flag[os];
+          found = true;
           break;
+        }
+      }
+      if (!found && old.half) {   // stored from the other side: the spring seen from j
+        const Index jcnt = old.count[oj] < old.max_nb ? old.count[oj] : old.max_nb;
+        for (Index q = 0; q < jcnt; ++q) {
+          const Index os = q * old.n + oj;
+          if (old.nbr[os] == oi) {
+            zx = -old.zx[os]; zy = -old.zy[os]; zz = -old.zz[os]; fl = old.flag[os];
+            break;
+          }
         }
       }
       nl.zx[s] = zx; nl.zy[s] = zy; nl.zz[s] = zz; nl.flag[s] = fl;

@@ -1,7 +1,13 @@
-// pair_forces: one thread per DEM particle over its full neighbour list; forces and torques
-// accumulate in registers and are written once (no atomics). The contact laws are the
-// evaluators in contact_*.hpp; which of them run is fixed at compile time per variant.
+// pair_forces: the contact and bridge forces of every neighbour pair plus the plate.
+//
+// Device (and host, by choice): one thread per DEM particle over its full neighbour list;
+// forces and torques accumulate in registers and are written once (no atomics).
+// Host only: a half list (each pair once) with per-thread force buffers summed at the end,
+// about half the work on a CPU. Both traversals call the same per-pair function, which calls
+// the evaluators in contact_*.hpp; which terms run is fixed at compile time per variant.
+#include <omp.h>
 #include <cmath>
+#include <vector>
 #include "contact_bridge.hpp"
 #include "contact_friction.hpp"
 #include "contact_hertz.hpp"
@@ -14,8 +20,128 @@
 namespace drydem {
 namespace {
 
+// Minimum image for coordinates wrapped into [0, L): one compare instead of a rounding
+// division, and exactly antisymmetric in d.
 inline Real min_image(Real d, Real L, bool periodic) {
-  return periodic ? d - L * std::rint(d / L) : d;
+  if (!periodic) return d;
+  const Real half = Real(0.5) * L;
+  return d > half ? d - L : (d < -half ? d + L : d);
+}
+
+struct PairTerm {
+  Vec3 f{0, 0, 0};    // force on i (j gets -f)
+  Vec3 ti{0, 0, 0};   // torque on i
+  Vec3 tj{0, 0, 0};   // torque on j
+  Real roll = 0;      // rolling resistance both particles gain
+  Real ratio = 0;     // overlap / smaller radius (0 without contact)
+};
+
+struct Particle {
+  Vec3 r, v, w;
+  Real R;
+  bool dry;
+};
+
+inline Particle load(const ParticleView& p, Index i, Real front_z) {
+  Particle q;
+  q.r = Vec3{p.x[i], p.y[i], p.z[i]};
+  q.v = Vec3{p.vx[i], p.vy[i], p.vz[i]};
+  q.w = Vec3{p.wx[i], p.wy[i], p.wz[i]};
+  q.R = p.radius[i];
+  q.dry = q.r.z > front_z;
+  return q;
+}
+
+// The interaction of i with j through the history in `slot`. Every quantity flips sign
+// exactly under i <-> j, so evaluating (j, i) gives the exact negative force.
+template <bool kFriction, bool kRolling, bool kBridges>
+inline PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
+                          const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
+  PairTerm out;
+  const Vec3 d{min_image(a.r.x - p.x[j], box.lx, box.periodic_x),
+               min_image(a.r.y - p.y[j], box.ly, box.periodic_y), a.r.z - p.z[j]};
+  const Real Rj = p.radius[j];
+  const Real sum = a.R + Rj;
+  const Real reach = kBridges ? sum + c.d_rupt : sum;
+  const Real d2 = norm2(d);
+  if (d2 >= reach * reach) {
+    // Out of range: a spring or bridge left from an earlier contact is deleted.
+    if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
+      nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;
+    }
+    if (kBridges && nl.flag[slot]) nl.flag[slot] = 0;
+    return out;
+  }
+  const Real dist = std::sqrt(d2);
+  // Coincident centres: a defined normal, opposite for (i, j) and (j, i).
+  const Vec3 nrm = dist > Real(0) ? (Real(1) / dist) * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
+  const Real h = sum - dist;
+  Real fn_total = 0;
+  if (h > Real(0)) {
+    const Real Reff = a.R * Rj / sum;
+    const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
+    const Real fn = hertz_force(c.E_eff, Reff, h) + viscous_normal_force(c.eta_contact, Reff, h, dot(a.v - vj, nrm));
+    fn_total = fn;
+    out.ratio = h / (a.R < Rj ? a.R : Rj);
+    if (kFriction) {
+      const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
+      const Vec3 li = -(a.R - Real(0.5) * h) * nrm;
+      const Vec3 lj = (Rj - Real(0.5) * h) * nrm;
+      const Vec3 vc = (a.v + cross(a.w, li)) - (vj + cross(wj, lj));
+      const Vec3 vt = vc - dot(vc, nrm) * nrm;
+      Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
+      const Vec3 ft = tangential_spring(zeta, nrm, vt, tangential_stiffness(c.G_eff, Reff, h), fn, c.mu_coulomb, s.dt);
+      nl.zx[slot] = zeta.x; nl.zy[slot] = zeta.y; nl.zz[slot] = zeta.z;
+      out.f = ft;
+      out.ti = cross(li, ft);
+      out.tj = cross(lj, -ft);
+    }
+    if (kRolling) out.roll = rolling_limit(c.mu_roll, fn);
+  } else if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
+    nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;   // contact lost: spring deleted
+  }
+  if (kBridges && a.dry && p.z[j] > s.front_z) {
+    const Real delta = -h;
+    bool active = true;
+    if (c.bridge_needs_contact) {
+      std::uint8_t fl = nl.flag[slot];
+      if (h > Real(0)) fl = 1;
+      if (delta > c.d_rupt) fl = 0;
+      nl.flag[slot] = fl;
+      active = fl != 0;
+    }
+    if (active) fn_total += bridge_force(c.kappa, a.R, Rj, delta, c.bridge_volume, c.d_rupt);
+  }
+  out.f += fn_total * nrm;
+  return out;
+}
+
+// The printing plate at z = 0: a flat of infinite radius, R_eff = R_i, at rest.
+template <bool kFriction, bool kRolling>
+inline PairTerm wall_term(const ParticleView& p, Index i, const Particle& a, const ContactParams& c,
+                          const StepParams& s) {
+  PairTerm out;
+  const Real h = a.R - a.r.z;
+  if (h <= Real(0)) {
+    if (kFriction && (p.wzx[i] != 0 || p.wzy[i] != 0 || p.wzz[i] != 0)) { p.wzx[i] = 0; p.wzy[i] = 0; p.wzz[i] = 0; }
+    return out;
+  }
+  const Vec3 nrm{0, 0, 1};
+  const Real fn = hertz_force(c.E_eff, a.R, h) + viscous_normal_force(c.eta_contact, a.R, h, a.v.z);
+  out.f.z = fn;
+  out.ratio = h / a.R;
+  if (kFriction) {
+    const Vec3 li = -(a.R - Real(0.5) * h) * nrm;
+    const Vec3 vc = a.v + cross(a.w, li);
+    const Vec3 vt = vc - dot(vc, nrm) * nrm;
+    Vec3 zeta{p.wzx[i], p.wzy[i], p.wzz[i]};
+    const Vec3 ft = tangential_spring(zeta, nrm, vt, tangential_stiffness(c.G_eff, a.R, h), fn, c.mu_coulomb, s.dt);
+    p.wzx[i] = zeta.x; p.wzy[i] = zeta.y; p.wzz[i] = zeta.z;
+    out.f += ft;
+    out.ti = cross(li, ft);
+  }
+  if (kRolling) out.roll = rolling_limit(c.mu_roll, fn);
+  return out;
 }
 
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall>
@@ -26,98 +152,27 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
   DRYDEM_FOR_REDUCE((reduction(max : hmax) reduction(+ : contacts)), (hmax, contacts),
                     firstprivate(p, nl, box, c, s))
   for (Index i = 0; i < n; ++i) {
-    const Vec3 ri{p.x[i], p.y[i], p.z[i]};
-    const Vec3 vi{p.vx[i], p.vy[i], p.vz[i]};
-    const Vec3 wi{p.wx[i], p.wy[i], p.wz[i]};
-    const Real Ri = p.radius[i];
-    const bool dry_i = ri.z > s.front_z;
+    const Particle a = load(p, i, s.front_z);
     Vec3 F{0, 0, 0}, T{0, 0, 0};
     Real L = 0;
     const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
     for (Index k = 0; k < cnt; ++k) {
       const Index slot = k * n + i;
-      const Index j = nl.nbr[slot];
-      const Vec3 d{min_image(ri.x - p.x[j], box.lx, box.periodic_x),
-                   min_image(ri.y - p.y[j], box.ly, box.periodic_y), ri.z - p.z[j]};
-      const Real Rj = p.radius[j];
-      const Real sum = Ri + Rj;
-      const Real reach = kBridges ? sum + c.d_rupt : sum;
-      const Real d2 = norm2(d);
-      if (d2 >= reach * reach) {
-        if (kFriction) { nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0; }
-        if (kBridges) nl.flag[slot] = 0;
-        continue;
-      }
-      const Real dist = std::sqrt(d2);
-      // Coincident centres: a defined normal, opposite for (i, j) and (j, i).
-      const Vec3 nrm = dist > Real(0) ? (Real(1) / dist) * d
-                                      : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
-      const Real h = sum - dist;
-      Real fn_total = 0;
-      if (h > Real(0)) {
-        const Real Reff = Ri * Rj / sum;
-        const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
-        const Real fn = hertz_force(c.E_eff, Reff, h) +
-                        viscous_normal_force(c.eta_contact, Reff, h, dot(vi - vj, nrm));
-        fn_total = fn;
+      const PairTerm t = pair_term<kFriction, kRolling, kBridges>(p, nl, slot, i, nl.nbr[slot], a, box, c, s);
+      F += t.f;
+      T += t.ti;
+      L += t.roll;
+      if (t.ratio > Real(0)) {
         ++contacts;
-        const Real ratio = h / (Ri < Rj ? Ri : Rj);
-        hmax = ratio > hmax ? ratio : hmax;
-        if (kFriction) {
-          const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
-          const Vec3 li = -(Ri - Real(0.5) * h) * nrm;
-          const Vec3 lj = (Rj - Real(0.5) * h) * nrm;
-          const Vec3 vc = (vi + cross(wi, li)) - (vj + cross(wj, lj));
-          const Vec3 vt = vc - dot(vc, nrm) * nrm;
-          Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
-          const Vec3 ft = tangential_spring(zeta, nrm, vt, tangential_stiffness(c.G_eff, Reff, h),
-                                            fn, c.mu_coulomb, s.dt);
-          nl.zx[slot] = zeta.x; nl.zy[slot] = zeta.y; nl.zz[slot] = zeta.z;
-          F += ft;
-          T += cross(li, ft);
-        }
-        if (kRolling) L += rolling_limit(c.mu_roll, fn);
-      } else if (kFriction) {
-        nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;   // contact lost: spring deleted
+        hmax = t.ratio > hmax ? t.ratio : hmax;
       }
-      if (kBridges && dry_i && p.z[j] > s.front_z) {
-        const Real delta = -h;
-        bool active = true;
-        if (c.bridge_needs_contact) {
-          std::uint8_t fl = nl.flag[slot];
-          if (h > Real(0)) fl = 1;
-          if (delta > c.d_rupt) fl = 0;
-          nl.flag[slot] = fl;
-          active = fl != 0;
-        }
-        if (active) fn_total += bridge_force(c.kappa, Ri, Rj, delta, c.bridge_volume, c.d_rupt);
-      }
-      F += fn_total * nrm;
     }
     if (kWall) {
-      // The printing plate at z = 0: a flat of infinite radius, R_eff = R_i, at rest.
-      const Real h = Ri - ri.z;
-      if (h > Real(0)) {
-        const Vec3 nrm{0, 0, 1};
-        const Real fn = hertz_force(c.E_eff, Ri, h) + viscous_normal_force(c.eta_contact, Ri, h, vi.z);
-        F.z += fn;
-        const Real ratio = h / Ri;
-        hmax = ratio > hmax ? ratio : hmax;
-        if (kFriction) {
-          const Vec3 li = -(Ri - Real(0.5) * h) * nrm;
-          const Vec3 vc = vi + cross(wi, li);
-          const Vec3 vt = vc - dot(vc, nrm) * nrm;
-          Vec3 zeta{p.wzx[i], p.wzy[i], p.wzz[i]};
-          const Vec3 ft = tangential_spring(zeta, nrm, vt, tangential_stiffness(c.G_eff, Ri, h), fn,
-                                            c.mu_coulomb, s.dt);
-          p.wzx[i] = zeta.x; p.wzy[i] = zeta.y; p.wzz[i] = zeta.z;
-          F += ft;
-          T += cross(li, ft);
-        }
-        if (kRolling) L += rolling_limit(c.mu_roll, fn);
-      } else if (kFriction) {
-        p.wzx[i] = 0; p.wzy[i] = 0; p.wzz[i] = 0;
-      }
+      const PairTerm t = wall_term<kFriction, kRolling>(p, i, a, c, s);
+      F += t.f;
+      T += t.ti;
+      L += t.roll;
+      hmax = t.ratio > hmax ? t.ratio : hmax;
     }
     p.fx[i] = F.x; p.fy[i] = F.y; p.fz[i] = F.z;
     p.tx[i] = T.x; p.ty[i] = T.y; p.tz[i] = T.z;
@@ -129,23 +184,112 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
   return out;
 }
 
+#if !defined(DRYDEM_OFFLOAD)
+// Host half list: pair (i, j) is stored once, at the smaller index. Each thread adds its
+// pairs into its own buffer (7 values a particle: force, torque, rolling limit); the buffers
+// are summed in a fixed order, so the result depends only on the thread count.
+std::vector<Real>& half_buffers() {
+  static std::vector<Real> buf;
+  return buf;
+}
+
+template <bool kFriction, bool kRolling, bool kBridges, bool kWall>
+PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s) {
+  const Index n = p.n;
+  const int nt = omp_get_max_threads();
+  std::vector<Real>& buf = half_buffers();
+  const std::size_t stride = 7 * static_cast<std::size_t>(n);
+  if (buf.size() < stride * nt) buf.resize(stride * nt);
+  Real hmax = 0;
+  Index contacts = 0;
+  int used = 1;
+#pragma omp parallel reduction(max : hmax) reduction(+ : contacts)
+  {
+    const int t = omp_get_thread_num();
+#pragma omp single
+    used = omp_get_num_threads();
+    Real* b = buf.data() + stride * t;
+    for (std::size_t k = 0; k < stride; ++k) b[k] = 0;
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      const Particle a = load(p, i, s.front_z);
+      Vec3 F{0, 0, 0}, T{0, 0, 0};
+      Real L = 0;
+      const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+      for (Index k = 0; k < cnt; ++k) {
+        const Index slot = k * n + i;
+        const Index j = nl.nbr[slot];
+        const PairTerm q = pair_term<kFriction, kRolling, kBridges>(p, nl, slot, i, j, a, box, c, s);
+        if (q.f.x == 0 && q.f.y == 0 && q.f.z == 0 && q.roll == 0) continue;
+        F += q.f;
+        T += q.ti;
+        L += q.roll;
+        Real* bj = b + 7 * static_cast<std::size_t>(j);
+        bj[0] -= q.f.x; bj[1] -= q.f.y; bj[2] -= q.f.z;
+        bj[3] += q.tj.x; bj[4] += q.tj.y; bj[5] += q.tj.z;
+        bj[6] += q.roll;
+        if (q.ratio > Real(0)) {
+          contacts += 2;
+          hmax = q.ratio > hmax ? q.ratio : hmax;
+        }
+      }
+      if (kWall) {
+        const PairTerm q = wall_term<kFriction, kRolling>(p, i, a, c, s);
+        F += q.f;
+        T += q.ti;
+        L += q.roll;
+        hmax = q.ratio > hmax ? q.ratio : hmax;
+      }
+      Real* bi = b + 7 * static_cast<std::size_t>(i);
+      bi[0] += F.x; bi[1] += F.y; bi[2] += F.z;
+      bi[3] += T.x; bi[4] += T.y; bi[5] += T.z;
+      bi[6] += L;
+    }
+#pragma omp for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      Real v[7] = {0, 0, 0, 0, 0, 0, 0};
+      for (int u = 0; u < used; ++u) {
+        const Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
+        for (int k = 0; k < 7; ++k) v[k] += bi[k];
+      }
+      p.fx[i] = v[0]; p.fy[i] = v[1]; p.fz[i] = v[2];
+      p.tx[i] = v[3]; p.ty[i] = v[4]; p.tz[i] = v[5];
+      p.roll[i] = v[6];
+    }
+  }
+  PairOut out;
+  out.max_overlap_ratio = hmax;
+  out.contacts = contacts;
+  return out;
+}
+#endif
+
 using PairFn = PairOut (*)(ParticleView, NeighborView, Box, ContactParams, StepParams);
 
-template <int kMask>
+template <int kMask, bool kHalf>
 constexpr PairFn variant() {
+#if !defined(DRYDEM_OFFLOAD)
+  if (kHalf)
+    return &pair_kernel_half<(kMask & 1) != 0, (kMask & 2) != 0, (kMask & 4) != 0, (kMask & 8) != 0>;
+#endif
   return &pair_kernel<(kMask & 1) != 0, (kMask & 2) != 0, (kMask & 4) != 0, (kMask & 8) != 0>;
+}
+
+template <bool kHalf, int... M>
+constexpr std::array<PairFn, sizeof...(M)> table(std::integer_sequence<int, M...>) {
+  return {variant<M, kHalf>()...};
 }
 
 }  // namespace
 
-PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c,
-                    StepParams s) {
-  static constexpr PairFn table[16] = {
-      variant<0>(),  variant<1>(),  variant<2>(),  variant<3>(),  variant<4>(),  variant<5>(),
-      variant<6>(),  variant<7>(),  variant<8>(),  variant<9>(),  variant<10>(), variant<11>(),
-      variant<12>(), variant<13>(), variant<14>(), variant<15>()};
+bool half_list_supported() { return !kOffload; }
+
+PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s) {
+  static constexpr auto full = table<false>(std::make_integer_sequence<int, 16>{});
+  static constexpr auto half = table<true>(std::make_integer_sequence<int, 16>{});
   const int mask = (f.friction ? 1 : 0) | (f.rolling ? 2 : 0) | (f.bridges ? 4 : 0) | (f.wall ? 8 : 0);
-  return table[mask](p, nl, box, c, s);
+  return (nl.half ? half : full)[mask](p, nl, box, c, s);
 }
 
 }  // namespace drydem

@@ -25,7 +25,11 @@ std::set<Pair> listed_pairs(Engine& e) {
   const Index n = e.size();
   for (Index i = 0; i < n; ++i) {
     EXPECT_LE(nl.count[i], nl.max_nb());
-    for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) out.insert({st.id[i], st.id[nl.nbr[k * n + i]]});
+    for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
+      const std::int64_t a = st.id[i], b = st.id[nl.nbr[k * n + i]];
+      EXPECT_TRUE(out.insert({a, b}).second) << "pair listed twice";
+      if (nl.half) EXPECT_TRUE(out.insert({b, a}).second) << "half list holds both directions";
+    }
   }
   return out;
 }
@@ -108,7 +112,7 @@ TEST(NeighborList, MatchesBruteForceAfterStepsAndReorders) {
 
 namespace {
 
-// Tangential springs keyed by the ids of the pair; plate springs by the particle id (-1).
+// Tangential springs keyed by the ids of the pair (smaller first); plate springs by (id, -1).
 std::map<Pair, std::array<double, 3>> springs(Engine& e) {
   auto& st = e.store();
   auto& nl = e.neighbors();
@@ -119,8 +123,12 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
   for (Index i = 0; i < n; ++i) {
     for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
       const Index s = k * n + i;
-      if (nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0)
-        out[{st.id[i], st.id[nl.nbr[s]]}] = {double(nl.zx[s]), double(nl.zy[s]), double(nl.zz[s])};
+      if (nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0) {
+        // Keyed from the smaller id; the spring seen from the other side is the negative.
+        const std::int64_t a = st.id[i], b = st.id[nl.nbr[s]];
+        const double sg = a < b ? 1 : -1;
+        out[{std::min(a, b), std::max(a, b)}] = {sg * nl.zx[s], sg * nl.zy[s], sg * nl.zz[s]};
+      }
     }
     if (st.wzx[i] != 0 || st.wzy[i] != 0 || st.wzz[i] != 0)
       out[{st.id[i], -1}] = {double(st.wzx[i]), double(st.wzy[i]), double(st.wzz[i])};
@@ -136,8 +144,12 @@ std::vector<std::int64_t> id_order(Engine& e) {
 
 }  // namespace
 
-TEST(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
+class ContactHistory : public ::testing::TestWithParam<const char*> {};
+INSTANTIATE_TEST_SUITE_P(Lists, ContactHistory, ::testing::Values("full", "auto"));
+
+TEST_P(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
   Config c;   // the peer scene's settings, cut to its lowest 2 um
+  c.neighbor_list = GetParam();
   c.scene_file = DRYDEM_PEER_DATA;
   c.max_z = 2e-6;
   c.gz = -1e7;
@@ -160,10 +172,11 @@ TEST(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
   EXPECT_EQ(mismatches, 0);
 }
 
-TEST(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
+TEST_P(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
   // Same as above, but the particles are first displaced so that many change cell: the
   // reorder then permutes the store, and each spring must follow its pair.
   Config c;
+  c.neighbor_list = GetParam();
   c.scene_file = DRYDEM_PEER_DATA;
   c.max_z = 2e-6;
   c.gz = -1e7;
@@ -289,4 +302,43 @@ TEST(PairForces, CoincidentCentresGiveAFiniteDefinedForce) {
   const Snapshot r = e.snapshot();
   EXPECT_TRUE(std::isfinite(r.z[0]) && std::isfinite(r.z[1]));
   EXPECT_GT(std::abs(r.z[0] - r.z[1]), 0.0);   // pushed apart along the defined normal
+}
+
+TEST(NeighborList, HalfAndFullListsMatchBruteForce) {
+  for (const char* kind : {"full", "half"}) {
+    if (std::string(kind) == "half" && !half_list_supported()) continue;
+    Config c = packing_config(true, 4e-6, 4e-6);
+    c.neighbor_list = kind;
+    Engine e(c, random_packing(500, 4e-6, 4e-6, 3e-6, 21));
+    EXPECT_EQ(e.half_list(), std::string(kind) == "half");
+    expect_same(listed_pairs(e), brute_force(e));
+  }
+}
+
+TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
+  if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
+  Config c = packing_config(true, 4e-6, 4e-6);
+  c.bridge_enabled = true;
+  c.medium = "air";
+  c.wall = true;
+  c.rolling_friction = 0.3e-3;
+  const Scene s = random_packing(400, 4e-6, 4e-6, 3e-6, 17, 0.2e-6, 0.3e-6, 0.05);
+  c.neighbor_list = "full";
+  Engine full(c, s);
+  c.neighbor_list = "half";
+  Engine half(c, s);
+  for (int step = 0; step < 30; ++step) {
+    full.step();
+    half.step();
+  }
+  const Snapshot a = full.snapshot(), b = half.snapshot();
+  double fscale = 0;
+  for (std::size_t i = 0; i < a.x.size(); ++i) fscale = std::max(fscale, std::abs(a.fx[i]) + std::abs(a.fz[i]));
+  for (std::size_t i = 0; i < a.x.size(); ++i) {
+    ASSERT_NEAR(a.x[i], b.x[i], 1e-15) << i;
+    ASSERT_NEAR(a.z[i], b.z[i], 1e-15) << i;
+    ASSERT_NEAR(a.fx[i], b.fx[i], 1e-9 * fscale) << i;
+    ASSERT_NEAR(a.fz[i], b.fz[i], 1e-9 * fscale) << i;
+  }
+  EXPECT_EQ(full.last_pair().contacts, half.last_pair().contacts);
 }

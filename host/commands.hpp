@@ -3,7 +3,7 @@
 
 namespace drydem {
 
-// Exit codes of every command (docs/cli.md).
+// Exit codes of every command (docs/output.md).
 enum ExitCode : int {
   kExitOk = 0,
   kExitIo = 1,          // output folder or file could not be written

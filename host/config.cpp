@@ -1,5 +1,6 @@
 #include "config.hpp"
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 namespace drydem {
@@ -122,8 +123,12 @@ void validate(const Config& c) {
   }
   if (c.scene_kind == "lattice" && c.periodic &&
       (c.lattice_nx * c.lattice_spacing > c.lx * (1 + 1e-9) || c.lattice_ny * c.lattice_spacing > c.ly * (1 + 1e-9)))
-    throw ConfigError("scene.lattice_nx/ny: the lattice (" + std::to_string(c.lattice_nx * c.lattice_spacing) + " x " +
-                      std::to_string(c.lattice_ny * c.lattice_spacing) + " m) does not fit the box (box.lx, box.ly)");
+  {
+    char m[256];
+    std::snprintf(m, sizeof m, "scene.lattice_nx/ny: the lattice (%.4g x %.4g m) does not fit the box (box.lx = %.4g, box.ly = %.4g m)",
+                  c.lattice_nx * c.lattice_spacing, c.lattice_ny * c.lattice_spacing, c.lx, c.ly);
+    throw ConfigError(m);
+  }
   if (c.bridge_needs_contact && !c.bridge_enabled)
     throw ConfigError("bridge.needs_contact: set, but bridge.enabled is false");
 }
@@ -169,8 +174,15 @@ std::string resolved_toml(const CLI::App& app) {
       section = sec;
     }
     std::string v = o->count() ? o->results().back() : o->get_default_str();
-    const bool quoted = o->get_type_name() == "TEXT";
-    os << key << " = " << (quoted ? "\"" + v + "\"" : v) << "\n";
+    const std::string type = o->get_type_name();
+    if (type.rfind("TEXT", 0) == 0) {
+      std::string q;
+      for (char ch : v) q += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
+      v = "\"" + q + "\"";
+    } else if (type.rfind("BOOLEAN", 0) == 0) {
+      v = (v == "1" || v == "true" || v == "yes" || v == "on") ? "true" : "false";
+    }
+    os << key << " = " << v << "\n";
   }
   return os.str();
 }

@@ -93,6 +93,10 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
   block_sums_.assign(kScanBlocks, 0);
   rebuild();
   compute_forces();
+  StepParams s0 = step_params();
+  s0.dt = 0;   // a kick of zero length changes nothing and measures a_max, v_max, energy
+  kick_ = kick(feat_, store_.view(), s0);
+  if (kick_.nonfinite > 0) throw ConfigError("scene: the start configuration has non-finite positions, velocities or forces");
   choose_dt();
 }
 
@@ -203,6 +207,9 @@ void Engine::choose_dt() {
     const double d_damp = 25 * cfg_.safety * meff / c;
     if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
   }
+  if (!(best > 0) || !std::isfinite(best))
+    throw NonFiniteError("the time step became " + std::to_string(best) + " s at step " + std::to_string(steps_) +
+                             " (a_max = " + std::to_string(kick_.a_max) + " m/s^2)", steps_, -1);
   dt_ = best;
   last_bound_ = which;
 }
@@ -227,10 +234,17 @@ void Engine::check_finite() {
   store_.pull_all();
   const Index n = store_.size();
   for (Index i = 0; i < n; ++i) {
-    const double v[] = {store_.x[i], store_.y[i], store_.z[i], store_.vx[i], store_.vy[i], store_.vz[i],
-                        store_.wx[i], store_.wy[i], store_.wz[i], store_.fx[i], store_.fy[i], store_.fz[i]};
-    for (double q : v)
-      if (!std::isfinite(q)) {
+    // The kernel's test, in the kernel's precision (kernels/integrate.cpp, state_finite).
+    const Real im = store_.inv_mass[i];
+    const Real g = feat_.gravity ? Real(1) : Real(0);
+    const Real ax = store_.fx[i] * im + g * Real(cfg_.gx), ay = store_.fy[i] * im + g * Real(cfg_.gy),
+               az = store_.fz[i] * im + g * Real(cfg_.gz);
+    const Real a2 = ax * ax + ay * ay + az * az;
+    const Real v2 = store_.vx[i] * store_.vx[i] + store_.vy[i] * store_.vy[i] + store_.vz[i] * store_.vz[i];
+    const Real w2 = store_.wx[i] * store_.wx[i] + store_.wy[i] * store_.wy[i] + store_.wz[i] * store_.wz[i];
+    const Real q[] = {store_.x[i], store_.y[i], store_.z[i], store_.fx[i], store_.fy[i], store_.fz[i], a2, v2, w2};
+    for (Real v : q)
+      if (!std::isfinite(v)) {
         char msg[512];
         std::snprintf(msg, sizeof msg,
                       "particle %lld has a non-finite state at step %lld (t = %.6g s): position (%.6g, %.6g, %.6g) m, "

@@ -71,6 +71,7 @@ RunOutput::RunOutput(const std::string& dir) : dir_(dir) {
   // A stale complete file from an earlier run in this folder would look like this run's.
   fs::remove(dir + "/run.h5", ec);
   fs::remove(dir + "/run.xdmf", ec);
+  fs::remove(dir + "/summary.json", ec);
   hid_t g = H5Gcreate2(file_, "/frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   H5Gclose(g);
   g = H5Gcreate2(file_, "/series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);

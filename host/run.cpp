@@ -93,7 +93,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   int code = kExitOk;
   double next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
   double next_sample = 0.0;
-  double last_frame = -1;
+  double last_frame = -1, last_sample = -1;
   auto write_frame = [&] {
     out->frame(E.snapshot());
     last_frame = E.time();
@@ -102,12 +102,14 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     write_frame();
     if (next_frame >= 0) next_frame += cfg.frame_interval;
     out->sample(series_row(E));
+    last_sample = E.time();
     next_sample = cfg.series_interval;
     while (E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
       E.step();
       const bool series_due = cfg.series_interval > 0 ? E.time() >= next_sample : E.steps() % 100 == 0;
       if (series_due) {
         out->sample(series_row(E));
+        last_sample = E.time();
         if (cfg.series_interval > 0) next_sample += cfg.series_interval * std::floor((E.time() - next_sample) / cfg.series_interval + 1);
       }
       if (next_frame >= 0 && E.time() >= next_frame) {
@@ -131,7 +133,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     }
     if (tty) std::fprintf(stderr, "\n");
     if (E.time() > last_frame) write_frame();
-    out->sample(series_row(E));
+    if (E.time() > last_sample) out->sample(series_row(E));
   } catch (const NonFiniteError& e) {
     if (tty) std::fprintf(stderr, "\n");
     // The frames written so far are the good ones; the bad state goes to /failure for
@@ -199,12 +201,19 @@ int run_main(int argc, char** argv) {
   app.add_option("--out", out_dir, "output folder")->capture_default_str();
   add_config_options(app, cfg);
   const auto args = with_config_flag(argc, argv);
-  std::vector<std::string> rev(args.rbegin(), args.rend());
+  std::vector<const char*> av{"drydem run"};
+  for (const auto& a : args) av.push_back(a.c_str());
   try {
-    app.parse(rev);
+    app.parse(static_cast<int>(av.size()), av.data());
   } catch (const CLI::CallForHelp&) {
     std::printf("%s", app.help().c_str());
     return kExitOk;
+  } catch (const CLI::ExtrasError&) {
+    std::string extra;
+    for (const auto& a : app.remaining()) extra += " " + a;
+    std::fprintf(stderr, "drydem run: error: unknown option or argument:%s (drydem run --help lists the keys)\n",
+                 extra.c_str());
+    return kExitConfig;
   } catch (const CLI::ParseError& e) {
     std::string cfgname = "the config";
     for (std::size_t i = 0; i + 1 < args.size(); ++i)

@@ -11,6 +11,7 @@
 // (i, j) and (j, i) in a full list stay exact negatives: Newton's third law to the bit.
 #pragma once
 #include <cmath>
+#include "drydem/offload.hpp"
 #include "drydem/vec3.hpp"
 
 namespace drydem {
@@ -20,7 +21,7 @@ inline Real tangential_stiffness(Real G_eff, Real R_eff, Real h) {
 }
 
 // Updates zeta in place and returns the tangential force on i.
-inline Vec3 tangential_spring(Vec3& zeta, Vec3 n, Vec3 vt, Real kt, Real fn, Real mu, Real dt) {
+DRYDEM_INLINE Vec3 tangential_spring(Vec3& zeta, Vec3 n, Vec3 vt, Real kt, Real fn, Real mu, Real dt) {
   // Rotate the old spring into the tangent plane, keeping its length.
   const Real len0 = norm(zeta);
   zeta = zeta - dot(zeta, n) * n;

@@ -29,6 +29,14 @@ inline void half_kick(const ParticleView& p, Index i, const StepParams& s, bool 
   p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
 }
 
+// The test the host repeats to name the particle (Engine::check_finite): position, force and
+// the squared acceleration, speed and spin all finite (a square overflows before a value does).
+inline bool state_finite(const ParticleView& p, Index i, Real a2, Real v2, Real w2) {
+  return std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.z[i]) && std::isfinite(p.fx[i]) &&
+         std::isfinite(p.fy[i]) && std::isfinite(p.fz[i]) && std::isfinite(a2) && std::isfinite(v2) &&
+         std::isfinite(w2);
+}
+
 inline Real wrap(Real x, Real L) {
   x -= L * std::floor(x / L);
   return x >= L ? x - L : x;   // floor rounding can leave x == L
@@ -87,8 +95,7 @@ KickOut kick(Features f, ParticleView p, StepParams s) {
     amax2 = a2 > amax2 ? a2 : amax2;
     vmax2 = v2 > vmax2 ? v2 : vmax2;
     ke += Real(0.5) * (v2 / im + w2 / p.inv_inertia[i]);
-    const Real probe = a2 + v2 + w2 + p.x[i] + p.y[i] + p.z[i];
-    if (!std::isfinite(probe)) bad += 1;
+    if (!state_finite(p, i, a2, v2, w2)) bad += 1;
   }
   KickOut out;
   out.a_max = std::sqrt(amax2);

@@ -42,7 +42,7 @@ struct Particle {
   bool dry;
 };
 
-inline Particle load(const ParticleView& p, Index i, Real front_z) {
+DRYDEM_INLINE Particle load(const ParticleView& p, Index i, Real front_z) {
   Particle q;
   q.r = Vec3{p.x[i], p.y[i], p.z[i]};
   q.v = Vec3{p.vx[i], p.vy[i], p.vz[i]};
@@ -55,7 +55,7 @@ inline Particle load(const ParticleView& p, Index i, Real front_z) {
 // The interaction of i with j through the history in `slot`. Every quantity flips sign
 // exactly under i <-> j, so evaluating (j, i) gives the exact negative force.
 template <bool kFriction, bool kRolling, bool kBridges>
-inline PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
+DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
                           const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
   PairTerm out;
   const Vec3 d{min_image(a.r.x - p.x[j], box.lx, box.periodic_x),
@@ -118,7 +118,7 @@ inline PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index s
 
 // The printing plate at z = 0: a flat of infinite radius, R_eff = R_i, at rest.
 template <bool kFriction, bool kRolling>
-inline PairTerm wall_term(const ParticleView& p, Index i, const Particle& a, const ContactParams& c,
+DRYDEM_INLINE PairTerm wall_term(const ParticleView& p, Index i, const Particle& a, const ContactParams& c,
                           const StepParams& s) {
   PairTerm out;
   const Real h = a.R - a.r.z;

@@ -20,6 +20,7 @@ kind = "lattice"
 lattice_nx = 4
 lattice_ny = 4
 lattice_nz = 3
+lattice_speed = 0.01
 [box]
 lx = 2.4e-6
 ly = 2.4e-6
@@ -46,6 +47,15 @@ for name in ["summary.json", "run.h5", "run.xdmf", "config.toml", "run.log"]:
     check(os.path.exists(os.path.join(out, name)), "missing " + name)
 check(not os.path.exists(os.path.join(out, "run.h5.partial")), "run.h5.partial left behind")
 
+# config.toml is the resolved configuration as valid TOML, with typed values.
+import tomllib
+with open(os.path.join(out, "config.toml"), "rb") as f:
+    resolved = tomllib.load(f)
+check(resolved["scene"]["kind"] == "lattice", "config.toml scene.kind")
+check(resolved["scene"]["lattice_nx"] == 4, "config.toml scene.lattice_nx")
+check(resolved["wall"]["enabled"] is True, "config.toml wall.enabled must be a TOML boolean")
+check(abs(resolved["box"]["lx"] - 2.4e-6) < 1e-18, "config.toml box.lx")
+
 s = json.load(open(os.path.join(out, "summary.json")))
 for key in ["drydem_version", "backend", "precision", "threads", "status", "particles", "steps",
             "sim_time_s", "wall_time_s", "particle_steps_per_s", "neighbor_rebuilds", "dt_bound_steps",
@@ -60,7 +70,8 @@ with h5py.File(os.path.join(out, "run.h5"), "r") as h:
     series = h["series"]
     t = series["time"][:]
     check(len(t) >= 10, "series too short: %d" % len(t))
-    check(np.all(np.diff(t) >= 0), "series time not increasing")
+    check(np.all(np.diff(t) > 0), "series time not strictly increasing (duplicate samples?)")
+    check(series["v_max"][0] > 0, "the t = 0 sample must measure the initial motion")
     for name in ["dt", "kinetic_energy", "a_max", "v_max", "max_overlap_ratio", "contacts_per_particle",
                  "front_z", "neighbor_rebuilds", "dt_bound"]:
         check(name in series and series[name].shape == t.shape, "series/%s missing or wrong length" % name)
@@ -77,8 +88,8 @@ with h5py.File(os.path.join(out, "run.h5"), "r") as h:
         check(np.all(np.diff(g["id"][:]) > 0), "frame %s not sorted by id" % k)
         check(np.all(g["body"][:] == -1), "free spheres must have body -1")
         check(np.allclose(g["radius"][:], 0.25e-6), "radius")
-    # Gravity pulls the lattice down: the mean height falls between the first and last frame.
-    check(h["frames"][frames[-1]]["z"][:].mean() < h["frames"][frames[0]]["z"][:].mean(), "no motion")
+    # The spheres start moving: the frames hold the evolving state, not copies of the first.
+    check(np.abs(h["frames"][frames[-1]]["x"][:] - h["frames"][frames[0]]["x"][:]).max() > 1e-10, "no motion")
 
     root = ET.parse(os.path.join(out, "run.xdmf")).getroot()
     grids = root.findall("./Domain/Grid/Grid")

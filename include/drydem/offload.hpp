@@ -27,6 +27,10 @@
 #define DRYDEM_ATOMIC_CAPTURE DRYDEM_PRAGMA(omp atomic capture)
 #define DRYDEM_ATOMIC_UPDATE DRYDEM_PRAGMA(omp atomic update)
 
+// Per-pair physics must inline into the traversal loops (a call per neighbour costs a third
+// of the pair kernel's time otherwise).
+#define DRYDEM_INLINE inline __attribute__((always_inline))
+
 namespace drydem {
 // True when kernels run on an offload device with memory of its own.
 #if defined(DRYDEM_OFFLOAD)

@@ -1,0 +1,268 @@
+// drydem throughput benchmark: particle-steps per second of the full step pipeline (kick/drift,
+// neighbour rebuilds when the skin is used up, pair forces, kick) on dense settled Hertz packings
+// with the peer code's settings (LAMMPS timing in ../shared/data/README.md).
+//
+// Workloads (--scene, repeatable):
+//   peer       the CSV as it is (19,712 spheres, 18 x 25 um periodic box)
+//   dense-1e4  the CSV cut at the height that leaves 10,000 spheres (scene.max_z)
+//   dense-1e5  5 x 1 tiles of the CSV (98,560 spheres)
+//   dense-1e6  7 x 7 tiles of the CSV (965,888 spheres); not in the default set
+//
+// Engine construction and the warm-up steps are not timed. Each repeat times `steps`
+// consecutive steps of the same engine; the median wall time gives particle_steps_per_s.
+// JSON goes to stdout (and --json FILE); progress goes to stderr.
+#include <omp.h>
+#include <sys/resource.h>
+#include <unistd.h>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include "config.hpp"
+#include "engine.hpp"
+#include "scene.hpp"
+
+#ifndef DRYDEM_DEFAULT_DATA
+#define DRYDEM_DEFAULT_DATA "../shared/data/dense-hertz-20k.csv"
+#endif
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using json = nlohmann::json;
+
+// The peer scene's box (the CSV is periodic in x and y over it).
+constexpr double kBaseLx = 18e-6, kBaseLy = 25e-6;
+constexpr double kLammpsRef = 4e6;   // particle-steps/s, LAMMPS with 2 MPI ranks on this machine
+
+struct Workload {
+  std::string name;
+  int tile_x = 1, tile_y = 1;
+  long long keep = 0;   // > 0: cut at the height that keeps this many particles of one tile
+  int default_steps = 500;
+};
+
+const std::vector<Workload>& workloads() {
+  static const std::vector<Workload> w = {
+      {"peer", 1, 1, 0, 500},
+      {"dense-1e4", 1, 1, 10000, 500},
+      {"dense-1e5", 5, 1, 0, 500},
+      {"dense-1e6", 7, 7, 0, 100},
+  };
+  return w;
+}
+
+// The peer's settings: Hertz-Mindlin with rolling resistance, plate, body force, no fluid.
+drydem::Config peer_config(const std::string& data) {
+  drydem::Config c;
+  c.scene_kind = "file";
+  c.scene_file = data;
+  c.lx = kBaseLx;
+  c.ly = kBaseLy;
+  c.periodic = true;
+  c.youngs_modulus = 1e7;
+  c.poisson_ratio = 0.25;
+  c.friction = 0.2;                 // rolling_friction keeps its default (on)
+  c.bridge_enabled = false;
+  c.drag = false;
+  c.gravity = true;
+  c.gx = 0; c.gy = 0; c.gz = -1e7;
+  c.wall = true;
+  c.drying = false;
+  c.dt_fixed = 5e-9;
+  c.skin = 5e-8;
+  c.progress = false;
+  return c;
+}
+
+// Height between the keep-th and the (keep+1)-th lowest centre: z < max_z keeps `keep`.
+double cut_height(const drydem::Scene& s, long long keep) {
+  std::vector<double> z = s.z;
+  std::sort(z.begin(), z.end());
+  if (keep >= static_cast<long long>(z.size())) return 0;   // keep all
+  return 0.5 * (z[static_cast<std::size_t>(keep) - 1] + z[static_cast<std::size_t>(keep)]);
+}
+
+// The 1-minute load average before a workload (Linux): other work on the machine skews timings.
+double loadavg() {
+  std::ifstream f("/proc/loadavg");
+  double l = -1;
+  if (f) f >> l;
+  return l;
+}
+
+// Busy CPU seconds of the whole machine so far (Linux /proc/stat; -1 elsewhere).
+double machine_busy_s() {
+  std::ifstream f("/proc/stat");
+  std::string cpu;
+  unsigned long long user = 0, nice = 0, sys = 0, idle = 0, iowait = 0, irq = 0, softirq = 0, steal = 0;
+  if (!(f >> cpu >> user >> nice >> sys >> idle >> iowait >> irq >> softirq >> steal) || cpu != "cpu") return -1;
+  return double(user + nice + sys + irq + softirq + steal) / double(sysconf(_SC_CLK_TCK));
+}
+
+// CPU seconds of this process so far.
+double self_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  auto sec = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+  return sec(u.ru_utime) + sec(u.ru_stime);
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+json run_workload(const Workload& w, const std::string& data, int steps, int warmup, int repeats) {
+  json r;
+  r["scene"] = w.name;
+  r["backend"] = DRYDEM_BACKEND_NAME;
+  r["precision"] = sizeof(drydem::Real) == 8 ? "double" : "float";
+  r["threads"] = omp_get_max_threads();
+  r["loadavg_1min_before"] = loadavg();
+  r["steps"] = steps;
+  r["warmup"] = warmup;
+  r["repeats"] = repeats;
+
+  drydem::Config cfg = peer_config(data);
+  cfg.tile_x = w.tile_x;
+  cfg.tile_y = w.tile_y;
+  if (w.keep > 0) cfg.max_z = cut_height(drydem::read_scene_csv(data), w.keep);
+  drydem::validate(cfg);
+  // make_scene offsets the tiles by cfg.lx/cfg.ly: build with the base box, then give the
+  // engine the tiled box.
+  const drydem::Scene scene = drydem::make_scene(cfg);
+  cfg.lx = kBaseLx * w.tile_x;
+  cfg.ly = kBaseLy * w.tile_y;
+  r["tiles"] = {w.tile_x, w.tile_y};
+  r["box_m"] = {cfg.lx, cfg.ly};
+  if (cfg.max_z > 0) r["max_z_m"] = cfg.max_z;
+
+  const auto tc = Clock::now();
+  drydem::Engine eng(cfg, scene);
+  const double construct_s = std::chrono::duration<double>(Clock::now() - tc).count();
+  const long long n = eng.size();
+  r["particles"] = n;
+  r["construct_s"] = construct_s;
+  r["dt_s"] = eng.dt();
+  std::fprintf(stderr, "throughput: %s: %lld particles, %d threads, built in %.2f s\n", w.name.c_str(), n,
+               omp_get_max_threads(), construct_s);
+
+  const auto tw = Clock::now();
+  for (int k = 0; k < warmup; ++k) eng.step();
+  const double warmup_s = std::chrono::duration<double>(Clock::now() - tw).count();
+  r["warmup_s"] = warmup_s;
+
+  std::vector<double> wall, other;
+  std::vector<long long> rebuilds;
+  for (int rep = 0; rep < repeats; ++rep) {
+    const long long rb0 = eng.rebuilds();
+    const double busy0 = machine_busy_s(), self0 = self_cpu_s();
+    const auto t0 = Clock::now();
+    for (int k = 0; k < steps; ++k) eng.step();
+    const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double busy1 = machine_busy_s(), self1 = self_cpu_s();
+    wall.push_back(t);
+    rebuilds.push_back(eng.rebuilds() - rb0);
+    // Cores' worth of CPU that other processes used meanwhile: > ~0.1 means the timing is disturbed.
+    other.push_back(busy0 >= 0 && t > 0 ? std::max(0.0, ((busy1 - busy0) - (self1 - self0)) / t) : -1.0);
+    std::fprintf(stderr, "throughput: %s: repeat %d: %d steps in %.3f s (%.3g particle-steps/s, %lld rebuilds, other load %.2f cores)\n",
+                 w.name.c_str(), rep + 1, steps, t, t > 0 ? double(n) * steps / t : 0.0, rebuilds.back(),
+                 other.back());
+  }
+  const double med = median(wall);
+  long long rb_total = 0;
+  for (auto b : rebuilds) rb_total += b;
+
+  r["wall_s"] = wall;
+  r["wall_s_median"] = med;
+  r["wall_s_min"] = *std::min_element(wall.begin(), wall.end());
+  r["other_load_cores"] = other;   // per repeat: CPU other processes used during the loop
+  r["step_s_median"] = med / steps;
+  r["particle_steps_per_s"] = med > 0 ? double(n) * steps / med : 0.0;
+  r["particle_steps_per_s_best"] = double(n) * steps / double(r["wall_s_min"]);
+  r["rebuilds"] = rb_total;   // over all timed steps (repeats x steps)
+  r["rebuilds_per_repeat"] = rebuilds;
+  r["contacts_per_particle"] = n > 0 ? double(eng.last_pair().contacts) / double(n) : 0.0;
+  r["max_neighbors"] = eng.max_neighbors();   // slots per particle of the list
+  {
+    auto& cnt = eng.neighbors().count;
+    cnt.pull();
+    drydem::Index m = 0;
+    for (std::size_t i = 0; i < cnt.size(); ++i) m = std::max(m, cnt[i]);
+    r["max_neighbor_count"] = m;   // most entries one particle holds
+  }
+  r["device_bytes"] = eng.device_bytes();
+  const auto& f = eng.features();
+  r["features"] = {{"friction", f.friction}, {"rolling", f.rolling}, {"bridges", f.bridges},
+                   {"wall", f.wall},         {"gravity", f.gravity}, {"drag", f.drag}};
+  if (w.name == "peer") r["peer"] = {{"lammps_2ranks_particle_steps_per_s", kLammpsRef}};
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"drydem throughput benchmark: particle-steps/s of the step pipeline on dense Hertz packings"};
+  std::string data = DRYDEM_DEFAULT_DATA, json_file;
+  std::vector<std::string> scenes;
+  int steps = 0, warmup = 50, repeats = 3, threads = 0;
+  std::vector<std::string> names;
+  for (const auto& w : workloads()) names.push_back(w.name);
+  app.add_option("--data", data, "CSV of the peer scene (dense-hertz-20k.csv)")->capture_default_str();
+  app.add_option("--scene", scenes, "workload, repeatable (default: peer, dense-1e4, dense-1e5)")
+      ->check(CLI::IsMember(names));
+  app.add_option("--steps", steps, "timed steps a repeat (default: 500; 100 for dense-1e6)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--warmup", warmup, "untimed steps before the timed ones")->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--repeats", repeats, "timed repeats; the median is reported")->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--threads", threads, "OpenMP threads (0: the runtime's default)")->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--json", json_file, "also write the JSON to this file");
+  CLI11_PARSE(app, argc, argv);
+
+  if (threads > 0) omp_set_num_threads(threads);
+  if (scenes.empty()) scenes = {"peer", "dense-1e4", "dense-1e5"};
+
+  json out;
+  out["benchmark"] = "throughput";
+  out["drydem_version"] = DRYDEM_VERSION;
+  out["backend"] = DRYDEM_BACKEND_NAME;
+  out["precision"] = sizeof(drydem::Real) == 8 ? "double" : "float";
+  out["threads"] = omp_get_max_threads();
+  out["data"] = data;
+  out["results"] = json::array();
+  int code = 0;
+  for (const auto& name : scenes) {
+    const auto it = std::find_if(workloads().begin(), workloads().end(),
+                                 [&](const Workload& w) { return w.name == name; });
+    const int s = steps > 0 ? steps : it->default_steps;
+    try {
+      out["results"].push_back(run_workload(*it, data, s, warmup, repeats));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "throughput: %s: error: %s\n", name.c_str(), e.what());
+      out["results"].push_back({{"scene", name}, {"error", e.what()}});
+      code = 1;
+    }
+  }
+  const std::string text = out.dump(2);
+  std::cout << text << std::endl;
+  if (!json_file.empty()) {
+    std::ofstream f(json_file);
+    f << text << '\n';
+    if (!f) {
+      std::fprintf(stderr, "throughput: error: cannot write '%s'\n", json_file.c_str());
+      return 1;
+    }
+  }
+  return code;
+}

@@ -87,7 +87,8 @@ add_library(drydem_kernels OBJECT
   kernels/cell_sort.cpp
   kernels/neighbor_build.cpp
   kernels/pair_forces.cpp
-  kernels/reorder.cpp)
+  kernels/reorder.cpp
+  kernels/rigid_body.cpp)
 target_link_libraries(drydem_kernels PUBLIC drydem_core)
 # -fno-math-errno: sqrt and friends become single instructions that can be shared.
 target_compile_options(drydem_kernels PRIVATE ${DRYDEM_OMP_FLAGS} -fno-math-errno -Wall -Wextra)
@@ -100,6 +101,7 @@ endif()
 add_library(drydem_host STATIC
   host/config.cpp
   host/scene_file.cpp
+  host/shapes.cpp
   host/engine.cpp
   host/output.cpp
   host/run.cpp

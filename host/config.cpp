@@ -1,5 +1,6 @@
 #include "config.hpp"
 #include <cmath>
+#include <map>
 #include <cstdio>
 #include <sstream>
 
@@ -56,6 +57,11 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--scene.kind", c.scene_kind, "scene source: file (a CSV of particles) or lattice")
       ->check(CLI::IsMember({"file", "lattice"}));
   opt("--scene.file", c.scene_file, "CSV of particles: id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius (SI)");
+  opt("--scene.bodies_file", c.bodies_file, "CSV of rigid bodies: x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz (SI)");
+  opt("--platelet.aspect_ratio", c.aspect_ratio, "platelet aspect ratio r_e = D / t")->check(kAtLeastOne);
+  opt("--platelet.layers", c.layers, "lattice layers through the platelet's thickness")->check(kAtLeastOne);
+  opt("--platelet.radius", c.platelet_radius, "DEM particle radius of the platelets, m")->check(kPositive);
+  opt("--platelet.shape_file", c.shape_file, "CSV of body-frame offsets x,y,z,radius (replaces the disc)");
   opt("--scene.tile_x", c.tile_x, "copies of a periodic file scene along x")->check(kAtLeastOne);
   opt("--scene.tile_y", c.tile_y, "copies of a periodic file scene along y")->check(kAtLeastOne);
   opt("--scene.max_z", c.max_z, "keep only particles with z below this, m (0: all)")->check(kNonNegative);
@@ -161,18 +167,16 @@ Features features(const Config& c) {
 }
 
 std::string resolved_toml(const CLI::App& app) {
-  // Written by hand: CLI11's writer would emit dotted names with --config itself.
-  std::ostringstream os;
-  std::string section;
+  // Written by hand: CLI11's writer would emit dotted names with --config itself. Keys are
+  // grouped by section in the order the sections first appear.
+  std::vector<std::string> order;
+  std::map<std::string, std::string> body;
   for (const CLI::Option* o : app.get_options()) {
     const std::string& name = o->get_lnames().empty() ? std::string() : o->get_lnames().front();
     const auto dot = name.find('.');
     if (dot == std::string::npos) continue;
     const std::string sec = name.substr(0, dot), key = name.substr(dot + 1);
-    if (sec != section) {
-      os << (section.empty() ? "" : "\n") << "[" << sec << "]\n";
-      section = sec;
-    }
+    if (!body.count(sec)) order.push_back(sec);
     std::string v = o->count() ? o->results().back() : o->get_default_str();
     const std::string type = o->get_type_name();
     if (type.rfind("TEXT", 0) == 0) {
@@ -182,8 +186,10 @@ std::string resolved_toml(const CLI::App& app) {
     } else if (type.rfind("BOOLEAN", 0) == 0) {
       v = (v == "1" || v == "true" || v == "yes" || v == "on") ? "true" : "false";
     }
-    os << key << " = " << v << "\n";
+    body[sec] += key + " = " + v + "\n";
   }
+  std::ostringstream os;
+  for (std::size_t k = 0; k < order.size(); ++k) os << (k ? "\n" : "") << "[" << order[k] << "]\n" << body[order[k]];
   return os.str();
 }
 

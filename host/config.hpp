@@ -19,6 +19,7 @@ struct Config {
   // [scene]
   std::string scene_kind = "file";   // "file" or "lattice"
   std::string scene_file;            // CSV of particles (scene.kind = "file")
+  std::string bodies_file;           // CSV of rigid bodies (platelets): pose and velocities
   int tile_x = 1, tile_y = 1;        // replicate a periodic file scene
   double max_z = 0;                  // keep particles with z below (m); 0 keeps all
   int lattice_nx = 8, lattice_ny = 10, lattice_nz = 10;
@@ -27,6 +28,11 @@ struct Config {
   double lattice_z0 = 0.5e-6;        // height of the lowest layer's centres, m
   double lattice_jitter = 0.05;      // random offset, fraction of the spacing
   double lattice_speed = 0.0;        // random initial speed scale, m/s
+  // [platelet]
+  double aspect_ratio = 12;          // r_e = D / t
+  int layers = 1;                    // lattice layers through the thickness
+  double platelet_radius = 0.25e-6;  // DEM particle radius of the platelets, m
+  std::string shape_file;            // CSV of body-frame offsets x,y,z,radius (instead of the disc)
   // [box]
   double lx = 18e-6, ly = 25e-6;     // m
   bool periodic = true;

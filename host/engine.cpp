@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <Eigen/Geometry>
 #include "contact_bridge.hpp"
 
 namespace drydem {
@@ -22,6 +23,7 @@ const char* dt_bound_name(DtBound b) {
     case DtBound::Contact: return "contact";
     case DtBound::Damping: return "damping";
     case DtBound::Ceiling: return "ceiling";
+    case DtBound::Drag: return "drag";
     default: return "?";
   }
 }
@@ -51,12 +53,19 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
   cp_ = contact_params(cfg);
   box_.lx = Real(cfg.lx); box_.ly = Real(cfg.ly);
   box_.periodic_x = box_.periodic_y = cfg.periodic;
-  const Index n = static_cast<Index>(sc.size());
+  const Index nsph = static_cast<Index>(sc.size());
+  Index ncon = 0;
+  for (const auto& b : sc.bodies) {
+    if (b.shape < 0 || b.shape >= static_cast<int>(sc.shapes.size())) throw ConfigError("scene: a body refers to a missing shape");
+    ncon += static_cast<Index>(sc.shapes[b.shape].size());
+  }
+  const Index n = nsph + ncon;
+  feat_.bodies = !sc.bodies.empty();
   store_.resize(n);
   rmin_ = std::numeric_limits<double>::max();
   rmax_ = 0;
   double ztop = -std::numeric_limits<double>::max();
-  for (Index i = 0; i < n; ++i) {
+  for (Index i = 0; i < nsph; ++i) {
     const double R = sc.radius[i];
     const double m = 4.0 / 3.0 * kPiD * cfg.density * R * R * R;
     store_.x[i] = Real(sc.x[i]); store_.y[i] = Real(sc.y[i]); store_.z[i] = Real(sc.z[i]);
@@ -77,6 +86,19 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
     rmax_ = std::max(rmax_, R);
     ztop = std::max(ztop, sc.z[i] + R);
   }
+  if (feat_.bodies) setup_bodies(sc, nsph);
+  for (const auto& sh : sc.shapes)
+    for (std::size_t k = 0; k < sh.size(); ++k) {
+      rmin_ = std::min(rmin_, sh.radius[k]);
+      rmax_ = std::max(rmax_, sh.radius[k]);
+    }
+  for (const auto& b : sc.bodies) {
+    const auto& sh = sc.shapes[b.shape];
+    double r = 0;
+    for (std::size_t k = 0; k < sh.size(); ++k)
+      r = std::max(r, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]) + sh.radius[k]);
+    ztop = std::max(ztop, b.z + r);
+  }
   mmin_ = 4.0 / 3.0 * kPiD * cfg.density * rmin_ * rmin_ * rmin_;
   extra_cut_ = feat_.bridges ? double(cp_.d_rupt) : 0.0;
   front_start_ = cfg.front_start >= 0 ? cfg.front_start : ztop;
@@ -88,6 +110,14 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
     throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
   nl_.half = nl_old_.half = cfg.neighbor_list == "half" || (cfg.neighbor_list == "auto" && half_list_supported());
   store_.push_all();
+  if (feat_.bodies) {
+    bodies_.push_all();
+    body_key_.assign(n, 0);
+    body_count_.assign(static_cast<std::size_t>(bodies_.size()) + 1, 0);
+    body_cursor_.assign(static_cast<std::size_t>(bodies_.size()) + 1, 0);
+    bodies_.members.assign(n, 0);
+    place_constituents(store_.view(), bodies_.view(), box_);
+  }
   nl_.allocate(n, cfg.max_neighbors);
   nl_old_.allocate(n, 1);
   block_sums_.assign(kScanBlocks, 0);
@@ -96,6 +126,13 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
   StepParams s0 = step_params();
   s0.dt = 0;   // a kick of zero length changes nothing and measures a_max, v_max, energy
   kick_ = kick(feat_, store_.view(), s0);
+  if (feat_.bodies) {
+    const KickOut kb = body_kick(feat_, bodies_.view(), s0);
+    kick_.a_max = std::max(kick_.a_max, kb.a_max);
+    kick_.v_max = std::max(kick_.v_max, kb.v_max);
+    kick_.kinetic += kb.kinetic;
+    kick_.nonfinite += kb.nonfinite;
+  }
   if (kick_.nonfinite > 0) throw ConfigError("scene: the start configuration has non-finite positions, velocities or forces");
   choose_dt();
 }
@@ -164,13 +201,78 @@ void Engine::rebuild() {
     nl_.allocate(n, need + need / 4 + 4);   // overflow: grow and build again
   }
   carry_history(nl_.view(), nl_old_.view(), order_.device());
+  if (feat_.bodies) update_members();
   ++rebuilds_;
+}
+
+void Engine::update_members() {
+  // The body -> constituents map in current indices: the same count, scan and scatter as
+  // the cells, keyed by body (spheres in the last bin).
+  const Index nb = bodies_.size();
+  body_keys(store_.view(), nb, body_key_.device());
+  bin_sort(body_key_.device(), store_.id.device(), store_.size(), nb + 1, body_count_.device(),
+           bodies_.member_start.device(), body_cursor_.device(), bodies_.members.device(), block_sums_.device(),
+           kScanBlocks);
+}
+
+void Engine::setup_bodies(const Scene& sc, Index first) {
+  const Index nb = static_cast<Index>(sc.bodies.size());
+  bodies_.resize(nb);
+  std::int64_t next_id = 0;
+  for (auto i : sc.id) next_id = std::max<std::int64_t>(next_id, i + 1);
+  Index i = first;
+  double dt_drag = std::numeric_limits<double>::max();
+  const double eta = std::max(cfg_.viscosity_water, cfg_.viscosity_air);
+  for (Index k = 0; k < nb; ++k) {
+    const BodyInit& b = sc.bodies[k];
+    const Shape& sh = sc.shapes[b.shape];
+    const Eigen::Quaterniond q(b.q[0], b.q[1], b.q[2], b.q[3]);
+    const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
+    const Eigen::Vector3d I(sh.inertia[0], sh.inertia[1], sh.inertia[2]);
+    // L = R I R^T omega (lab frame).
+    const Eigen::Vector3d L = R * I.asDiagonal() * (R.transpose() * Eigen::Vector3d(b.w[0], b.w[1], b.w[2]));
+    bodies_.x[k] = Real(b.x); bodies_.y[k] = Real(b.y); bodies_.z[k] = Real(b.z);
+    if (cfg_.periodic) {
+      bodies_.x[k] = Real(b.x - cfg_.lx * std::floor(b.x / cfg_.lx));
+      bodies_.y[k] = Real(b.y - cfg_.ly * std::floor(b.y / cfg_.ly));
+    }
+    bodies_.vx[k] = Real(b.v[0]); bodies_.vy[k] = Real(b.v[1]); bodies_.vz[k] = Real(b.v[2]);
+    const Eigen::Quaterniond qn = q.normalized();
+    bodies_.qw[k] = Real(qn.w()); bodies_.qx[k] = Real(qn.x()); bodies_.qy[k] = Real(qn.y()); bodies_.qz[k] = Real(qn.z());
+    bodies_.lx[k] = Real(L.x()); bodies_.ly[k] = Real(L.y()); bodies_.lz[k] = Real(L.z());
+    bodies_.ix[k] = Real(I.x()); bodies_.iy[k] = Real(I.y()); bodies_.iz[k] = Real(I.z());
+    bodies_.inv_mass[k] = Real(1.0 / sh.mass);
+    double rmax = 0, drag = 0, drag_rot = 0;
+    for (std::size_t c = 0; c < sh.size(); ++c, ++i) {
+      const double Rc = sh.radius[c];
+      const double m = 4.0 / 3.0 * kPiD * cfg_.density * Rc * Rc * Rc;
+      const double d2 = sh.ox[c] * sh.ox[c] + sh.oy[c] * sh.oy[c] + sh.oz[c] * sh.oz[c];
+      rmax = std::max(rmax, std::sqrt(d2));
+      drag += 6 * kPiD * eta * Rc;
+      drag_rot += 6 * kPiD * eta * Rc * d2;
+      store_.radius[i] = Real(Rc);
+      store_.inv_mass[i] = Real(1.0 / m);
+      store_.inv_inertia[i] = Real(1.0 / (0.4 * m * Rc * Rc));
+      store_.ox[i] = Real(sh.ox[c]); store_.oy[i] = Real(sh.oy[c]); store_.oz[i] = Real(sh.oz[c]);
+      store_.id[i] = next_id++;
+      store_.body[i] = k;
+    }
+    bodies_.rmax[k] = Real(rmax);
+    // Drag on bodies is explicit (summed over constituents): keep the step below half the
+    // translational and rotational relaxation times m / C and I_min / (sum c_i d_i^2).
+    if (cfg_.drag && drag > 0) {
+      dt_drag = std::min(dt_drag, 0.5 * sh.mass / drag);
+      if (drag_rot > 0) dt_drag = std::min(dt_drag, 0.5 * I.minCoeff() / drag_rot);
+    }
+  }
+  dt_drag_bodies_ = dt_drag;
 }
 
 void Engine::compute_forces() {
   StepParams s = step_params();
   s.dt = 0;   // an evaluation, not a step: springs keep their length
   pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s);
+  if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s);
 }
 
 void Engine::choose_dt() {
@@ -207,6 +309,7 @@ void Engine::choose_dt() {
     const double d_damp = 25 * cfg_.safety * meff / c;
     if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
   }
+  if (feat_.bodies && cfg_.drag && dt_drag_bodies_ < best) { best = dt_drag_bodies_; which = DtBound::Drag; }
   if (!(best > 0) || !std::isfinite(best))
     throw NonFiniteError("the time step became " + std::to_string(best) + " s at step " + std::to_string(steps_) +
                              " (a_max = " + std::to_string(kick_.a_max) + " m/s^2)", steps_, -1);
@@ -216,14 +319,27 @@ void Engine::choose_dt() {
 
 void Engine::step() {
   const StepParams s0 = step_params();
-  const Real disp2 = kick_drift(feat_, store_.view(), box_, s0);
+  Real disp2 = kick_drift(feat_, store_.view(), box_, s0);
+  if (feat_.bodies) {
+    body_kick_drift(feat_, bodies_.view(), box_, s0);
+    const Real d = place_constituents(store_.view(), bodies_.view(), box_);
+    disp2 = std::isfinite(double(d)) && d <= disp2 ? disp2 : d;
+  }
   time_ += dt_;
   // Rebuild when any particle moved more than half the skin. A non-finite displacement
   // skips it: the kick below finds the bad particle and stops the run.
   if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.skin * cfg_.skin)) rebuild();
   const StepParams s1 = step_params();   // the front at the new time
   pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s1);
+  if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s1);
   kick_ = kick(feat_, store_.view(), s1);
+  if (feat_.bodies) {
+    const KickOut kb = body_kick(feat_, bodies_.view(), s1);
+    kick_.a_max = std::max(kick_.a_max, kb.a_max);
+    kick_.v_max = std::max(kick_.v_max, kb.v_max);
+    kick_.kinetic += kb.kinetic;
+    kick_.nonfinite += kb.nonfinite;
+  }
   ++steps_;
   ++bound_counts_[static_cast<int>(last_bound_)];
   if (kick_.nonfinite > 0) check_finite();
@@ -255,6 +371,23 @@ void Engine::check_finite() {
         throw NonFiniteError(msg, steps_, store_.id[i]);
       }
   }
+  if (feat_.bodies) {
+    bodies_.pull_all();
+    for (Index k = 0; k < bodies_.size(); ++k) {
+      const Real q[] = {bodies_.x[k], bodies_.y[k], bodies_.z[k], bodies_.vx[k], bodies_.vy[k], bodies_.vz[k],
+                        bodies_.lx[k], bodies_.ly[k], bodies_.lz[k], bodies_.qw[k], bodies_.fx[k], bodies_.fz[k]};
+      for (Real v : q)
+        if (!std::isfinite(v)) {
+          char msg[512];
+          std::snprintf(msg, sizeof msg,
+                        "body %d has a non-finite state at step %lld (t = %.6g s): centre (%.6g, %.6g, %.6g) m, "
+                        "force (%.6g, %.6g, %.6g) N",
+                        int(k), steps_, time_, double(bodies_.x[k]), double(bodies_.y[k]), double(bodies_.z[k]),
+                        double(bodies_.fx[k]), double(bodies_.fy[k]), double(bodies_.fz[k]));
+          throw NonFiniteError(msg, steps_, -1);
+        }
+    }
+  }
   throw NonFiniteError("a non-finite state at step " + std::to_string(steps_), steps_, -1);
 }
 
@@ -279,6 +412,26 @@ Snapshot Engine::snapshot() {
   take(s.radius, store_.radius);
   s.id.resize(n); s.body.resize(n);
   for (Index k = 0; k < n; ++k) { s.id[k] = store_.id[idx[k]]; s.body[k] = store_.body[idx[k]]; }
+  if (feat_.bodies) {
+    bodies_.pull_all();
+    const Index nb = bodies_.size();
+    auto tk = [&](std::vector<double>& dst, const DeviceArray<Real>& src) {
+      dst.resize(nb);
+      for (Index k = 0; k < nb; ++k) dst[k] = src[k];
+    };
+    tk(s.bx, bodies_.x); tk(s.by, bodies_.y); tk(s.bz, bodies_.z);
+    tk(s.bqw, bodies_.qw); tk(s.bqx, bodies_.qx); tk(s.bqy, bodies_.qy); tk(s.bqz, bodies_.qz);
+    tk(s.bvx, bodies_.vx); tk(s.bvy, bodies_.vy); tk(s.bvz, bodies_.vz);
+    s.bwx.resize(nb); s.bwy.resize(nb); s.bwz.resize(nb);
+    for (Index k = 0; k < nb; ++k) {
+      const Eigen::Quaterniond q(bodies_.qw[k], bodies_.qx[k], bodies_.qy[k], bodies_.qz[k]);
+      const Eigen::Matrix3d R = q.toRotationMatrix();
+      const Eigen::Vector3d L(bodies_.lx[k], bodies_.ly[k], bodies_.lz[k]);
+      const Eigen::Vector3d lb = R.transpose() * L;
+      const Eigen::Vector3d w = R * Eigen::Vector3d(lb.x() / bodies_.ix[k], lb.y() / bodies_.iy[k], lb.z() / bodies_.iz[k]);
+      s.bwx[k] = w.x(); s.bwy[k] = w.y(); s.bwz[k] = w.z();
+    }
+  }
   return s;
 }
 

@@ -35,7 +35,7 @@ class NeighborList {
 };
 
 // Which bound set the step.
-enum class DtBound : int { Fixed = 0, Paper, Contact, Damping, Ceiling, Count };
+enum class DtBound : int { Fixed = 0, Paper, Contact, Damping, Ceiling, Drag, Count };
 const char* dt_bound_name(DtBound b);
 
 // A host copy of the particle state sorted by id, for output and tests.
@@ -44,6 +44,8 @@ struct Snapshot {
   std::vector<std::int64_t> id;
   std::vector<int> body;
   std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, radius;
+  // Rigid bodies by index: centre of mass, orientation (w, x, y, z), velocity, angular velocity.
+  std::vector<double> bx, by, bz, bqw, bqx, bqy, bqz, bvx, bvy, bvz, bwx, bwy, bwz;
 };
 
 class Engine {
@@ -76,6 +78,8 @@ class Engine {
   double min_radius() const { return rmin_; }
   // Sum of spring lengths over all slots and the plate (history checks in tests).
   ParticleStore& store() { return store_; }
+  BodyStore& bodies() { return bodies_; }
+  Index body_count() const { return bodies_.size(); }
   NeighborList& neighbors() { return nl_; }
   // Bytes of device memory held (store, list, history, cells).
   std::size_t device_bytes() const;
@@ -84,6 +88,8 @@ class Engine {
   StepParams step_params() const;
   void choose_dt();
   void check_finite();
+  void update_members();
+  void setup_bodies(const Scene& scene, Index first);
 
   Config cfg_;
   Features feat_;
@@ -91,6 +97,9 @@ class Engine {
   Box box_;
   ParticleStore store_;
   NeighborList nl_, nl_old_;
+  BodyStore bodies_;
+  DeviceArray<Index> body_key_, body_count_, body_cursor_;
+  double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)
   CellGrid grid_;
   DeviceArray<Index> cell_, cell_count_, cell_start_, cursor_, order_, block_sums_;
   double rmin_ = 0, rmax_ = 0, mmin_ = 0, extra_cut_ = 0, front_start_ = 0;

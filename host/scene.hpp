@@ -4,11 +4,24 @@
 #include <string>
 #include <vector>
 #include "config.hpp"
+#include "shapes.hpp"
 
 namespace drydem {
 
-// Particles in SI units, on the host, in file order.
+// A rigid body's start: its shape (index into Scene::shapes), centre of mass, orientation
+// (Hamilton quaternion body -> lab, scalar first), velocity and angular velocity (lab).
+struct BodyInit {
+  int shape = 0;
+  double x = 0, y = 0, z = 0;
+  double q[4] = {1, 0, 0, 0};
+  double v[3] = {0, 0, 0};
+  double w[3] = {0, 0, 0};
+};
+
+// Free spheres in SI units, on the host, in file order, and rigid bodies.
 struct Scene {
+  std::vector<Shape> shapes;
+  std::vector<BodyInit> bodies;
   std::vector<std::int64_t> id;
   std::vector<int> body;
   std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz, radius;
@@ -23,5 +36,7 @@ Scene read_scene_csv(const std::string& path);
 void write_scene_csv(const std::string& path, const Scene& s);
 // Builds the scene a configuration describes (file, tiling, height cut, lattice).
 Scene make_scene(const Config& cfg);
+// Bodies from a CSV with columns x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz (all of shape 0).
+std::vector<BodyInit> read_bodies_csv(const std::string& path);
 
 }  // namespace drydem

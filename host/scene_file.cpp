@@ -20,8 +20,9 @@ void Scene::push(std::int64_t i, int b, const double (&v)[10]) {
 }
 
 namespace {
+}  // namespace
 
-std::vector<std::string> split_csv(const std::string& line) {
+static std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> out;
   std::string cur;
   std::istringstream is(line);
@@ -32,8 +33,6 @@ std::vector<std::string> split_csv(const std::string& line) {
   if (!line.empty() && line.back() == ',') out.emplace_back();
   return out;
 }
-
-}  // namespace
 
 Scene read_scene_csv(const std::string& path) {
   std::ifstream in(path);
@@ -127,12 +126,69 @@ Scene make_scene(const Config& c) {
           s.push(id++, -1, v);
         }
   }
-  if (s.size() == 0) throw ConfigError("scene: no particles left (check scene.max_z)");
   for (std::size_t i = 0; i < s.size(); ++i)
     if (s.body[i] >= 0)
       throw ConfigError("scene.file: particle " + std::to_string(s.id[i]) +
-                        " belongs to a body; rigid platelets are not supported by this version yet");
+                        " has body >= 0; rigid bodies come from scene.bodies_file with the platelet shape");
+  if (!c.bodies_file.empty()) {
+    s.bodies = read_bodies_csv(c.bodies_file);
+    s.shapes.push_back(c.shape_file.empty()
+                           ? make_platelet(c.aspect_ratio, c.layers, c.platelet_radius, c.density)
+                           : read_shape_csv(c.shape_file, c.density));
+  }
+  if (s.size() == 0 && s.bodies.empty()) throw ConfigError("scene: no particles left (check scene.max_z)");
   return s;
+}
+
+}  // namespace drydem
+
+namespace drydem {
+
+std::vector<BodyInit> read_bodies_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError("scene.bodies_file: cannot open '" + path + "'");
+  std::string line;
+  std::getline(in, line);
+  const auto head = split_csv(line);
+  const char* names[13] = {"x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"};
+  int col[13];
+  for (int k = 0; k < 13; ++k) {
+    col[k] = -1;
+    for (std::size_t h = 0; h < head.size(); ++h)
+      if (head[h] == names[k]) col[k] = static_cast<int>(h);
+    if (col[k] < 0)
+      throw ConfigError("scene.bodies_file: '" + path + "' has no column '" + names[k] +
+                        "' (needs x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz)");
+  }
+  std::vector<BodyInit> out;
+  std::size_t lineno = 1;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const auto f = split_csv(line);
+    double v[13];
+    for (int k = 0; k < 13; ++k) {
+      std::size_t pos = 0;
+      const std::string t = col[k] < static_cast<int>(f.size()) ? f[static_cast<std::size_t>(col[k])] : "";
+      try {
+        v[k] = std::stod(t, &pos);
+      } catch (...) {
+        pos = std::string::npos;
+      }
+      if (pos != t.size() || !std::isfinite(v[k]))
+        throw ConfigError("scene.bodies_file: " + path + ":" + std::to_string(lineno) + ": column '" + names[k] +
+                          "': '" + t + "' is not a finite number");
+    }
+    const double qn = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+    if (!(qn > 0)) throw ConfigError("scene.bodies_file: " + path + ":" + std::to_string(lineno) + ": the quaternion is zero");
+    BodyInit b;
+    b.x = v[0]; b.y = v[1]; b.z = v[2];
+    for (int k = 0; k < 4; ++k) b.q[k] = v[3 + k] / qn;
+    for (int k = 0; k < 3; ++k) { b.v[k] = v[7 + k]; b.w[k] = v[10 + k]; }
+    out.push_back(b);
+  }
+  if (out.empty()) throw ConfigError("scene.bodies_file: '" + path + "' holds no bodies");
+  return out;
 }
 
 }  // namespace drydem

@@ -51,45 +51,56 @@ void exclusive_scan(const Index* in, Index* out, Index n, Index* bs, Index nb) {
   }
 }
 
-void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count, Index* cell_start,
-               Index* cursor, Index* order, Index* bs, Index nb) {
-  const Index n = p.n, nc = g.cells();
-  DRYDEM_FOR(firstprivate(cell_count))
-  for (Index c = 0; c < nc; ++c) cell_count[c] = 0;
-  // cell_sort.count
-  DRYDEM_FOR(firstprivate(p, g, cell, cell_count))
+void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
+              Index* cursor, Index* order, Index* bs, Index nb) {
+  DRYDEM_FOR(firstprivate(count))
+  for (Index c = 0; c < nbins; ++c) count[c] = 0;
+  // count
+  DRYDEM_FOR(firstprivate(key, count))
   for (Index i = 0; i < n; ++i) {
-    const Index c = cell_of(g, p.x[i], p.y[i], p.z[i]);
-    cell[i] = c;
     DRYDEM_ATOMIC_UPDATE
-    cell_count[c] += 1;
+    count[key[i]] += 1;
   }
-  exclusive_scan(cell_count, cell_start, nc, bs, nb);
-  DRYDEM_FOR(firstprivate(cursor, cell_start))
-  for (Index c = 0; c < nc; ++c) cursor[c] = cell_start[c];
-  // cell_sort.scatter
-  DRYDEM_FOR(firstprivate(cell, cursor, order))
+  exclusive_scan(count, start, nbins, bs, nb);
+  DRYDEM_FOR(firstprivate(cursor, start))
+  for (Index c = 0; c < nbins; ++c) cursor[c] = start[c];
+  // scatter
+  DRYDEM_FOR(firstprivate(key, cursor, order))
   for (Index i = 0; i < n; ++i) {
     Index pos;
     DRYDEM_ATOMIC_CAPTURE
-    pos = cursor[cell[i]]++;
+    pos = cursor[key[i]]++;
     order[pos] = i;
   }
-  // cell_sort.order: insertion sort of each cell by id (cells hold tens of particles)
-  DRYDEM_FOR(firstprivate(p, cell_start, order))
-  for (Index c = 0; c < nc; ++c) {
-    const Index lo = cell_start[c], hi = cell_start[c + 1];
+  // order: insertion sort of each bin by id (bins hold tens to hundreds of entries)
+  DRYDEM_FOR(firstprivate(id, start, order))
+  for (Index c = 0; c < nbins; ++c) {
+    const Index lo = start[c], hi = start[c + 1];
     for (Index a = lo + 1; a < hi; ++a) {
       const Index v = order[a];
-      const ParticleId key = p.id[v];
+      const ParticleId k = id[v];
       Index b = a - 1;
-      while (b >= lo && p.id[order[b]] > key) {
+      while (b >= lo && id[order[b]] > k) {
         order[b + 1] = order[b];
         --b;
       }
       order[b + 1] = v;
     }
   }
+}
+
+void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count, Index* cell_start,
+               Index* cursor, Index* order, Index* bs, Index nb) {
+  const Index n = p.n;
+  DRYDEM_FOR(firstprivate(p, g, cell))
+  for (Index i = 0; i < n; ++i) cell[i] = cell_of(g, p.x[i], p.y[i], p.z[i]);
+  bin_sort(cell, p.id, n, g.cells(), cell_count, cell_start, cursor, order, bs, nb);
+}
+
+void body_keys(ParticleView p, Index nbodies, Index* key) {
+  const Index n = p.n;
+  DRYDEM_FOR(firstprivate(p, key))
+  for (Index i = 0; i < n; ++i) key[i] = p.body[i] >= 0 ? p.body[i] : nbodies;
 }
 
 }  // namespace drydem

@@ -10,7 +10,7 @@ namespace drydem {
 namespace {
 
 // Half kick of particle i by h: v from forces (drag exact), w from torques then rolling stop.
-inline void half_kick(const ParticleView& p, Index i, const StepParams& s, bool gravity,
+DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s, bool gravity,
                       bool drag, bool rolling, Real h) {
   const Real im = p.inv_mass[i];
   Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;

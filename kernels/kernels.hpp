@@ -34,6 +34,12 @@ struct NeighborView {
 // and, inside a cell, by particle id so the result does not depend on thread timing.
 void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count,
                Index* cell_start, Index* cursor, Index* order, Index* block_sums, Index nblocks);
+// The three passes on any integer key in [0, nbins): order lists the entries bin by bin,
+// by id inside a bin; start has nbins + 1 entries.
+void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
+              Index* cursor, Index* order, Index* block_sums, Index nblocks);
+// Key of each particle for the body -> constituents map: its body, or nbodies for a sphere.
+void body_keys(ParticleView p, Index nbodies, Index* key);
 // Exclusive scan of n entries; out has n + 1 entries, out[n] the total.
 void exclusive_scan(const Index* in, Index* out, Index n, Index* block_sums, Index nblocks);
 
@@ -76,5 +82,17 @@ struct KickOut {
 };
 Real kick_drift(Features f, ParticleView p, Box box, StepParams s);
 KickOut kick(Features f, ParticleView p, StepParams s);
+
+// rigid_body: constituent forces and torques (plus Stokes drag at each constituent's velocity)
+// summed to the bodies: F = sum f_i, T = sum (r_i - r_cm) x f_i + sum t_i; deterministic
+// (a fixed member order per body).
+void rigid_reduce(Features f, ParticleView p, BodyView b, StepParams s);
+// First half kick and drift of the bodies (Omelyan's quaternion step for the orientation).
+void body_kick_drift(Features f, BodyView b, Box box, StepParams s);
+// Second half kick and the reductions (constituent speed bound |v| + |omega| r_max).
+KickOut body_kick(Features f, BodyView b, StepParams s);
+// Constituent positions, velocities and angular velocities from the body poses; returns the
+// largest squared displacement since the last neighbour build.
+Real place_constituents(ParticleView p, BodyView b, Box box);
 
 }  // namespace drydem

@@ -23,7 +23,7 @@ void ParticleStore::for_each_real(F&& f) {
   DeviceArray<Real>* all[] = {&x,  &y,  &z,      &vx,       &vy,          &vz,  &wx, &wy, &wz,
                               &fx, &fy, &fz,     &tx,       &ty,          &tz,  &roll,
                               &radius,  &inv_mass, &inv_inertia, &x0, &y0, &z0,
-                              &wzx, &wzy, &wzz};
+                              &wzx, &wzy, &wzz, &ox, &oy, &oz};
   for (auto* a : all) f(*a);
 }
 
@@ -46,6 +46,7 @@ ParticleView ParticleStore::view() const {
   v.radius = radius.device(); v.inv_mass = inv_mass.device(); v.inv_inertia = inv_inertia.device();
   v.x0 = x0.device(); v.y0 = y0.device(); v.z0 = z0.device();
   v.wzx = wzx.device(); v.wzy = wzy.device(); v.wzz = wzz.device();
+  v.ox = ox.device(); v.oy = oy.device(); v.oz = oz.device();
   v.id = id.device();
   v.body = body.device();
   return v;
@@ -83,7 +84,45 @@ void ParticleStore::reorder(const Index* perm) {
 }
 
 std::size_t ParticleStore::bytes() const {
-  return static_cast<std::size_t>(n_) * (25 * sizeof(Real) + sizeof(ParticleId) + sizeof(BodyId));
+  return static_cast<std::size_t>(n_) * (28 * sizeof(Real) + sizeof(ParticleId) + sizeof(BodyId));
+}
+
+void BodyStore::resize(Index n) {
+  n_ = n;
+  DeviceArray<Real>* all[] = {&x, &y, &z, &vx, &vy, &vz, &qw, &qx, &qy, &qz, &lx, &ly, &lz, &ix, &iy, &iz,
+                              &inv_mass, &fx, &fy, &fz, &tx, &ty, &tz, &roll, &rmax};
+  for (auto* a : all) a->assign(static_cast<std::size_t>(n), Real(0));
+  member_start.assign(static_cast<std::size_t>(n) + 2, 0);
+}
+
+BodyView BodyStore::view() const {
+  BodyView v;
+  v.n = n_;
+  v.x = x.device(); v.y = y.device(); v.z = z.device();
+  v.vx = vx.device(); v.vy = vy.device(); v.vz = vz.device();
+  v.qw = qw.device(); v.qx = qx.device(); v.qy = qy.device(); v.qz = qz.device();
+  v.lx = lx.device(); v.ly = ly.device(); v.lz = lz.device();
+  v.ix = ix.device(); v.iy = iy.device(); v.iz = iz.device();
+  v.inv_mass = inv_mass.device();
+  v.fx = fx.device(); v.fy = fy.device(); v.fz = fz.device();
+  v.tx = tx.device(); v.ty = ty.device(); v.tz = tz.device();
+  v.roll = roll.device();
+  v.rmax = rmax.device();
+  v.member_start = member_start.device();
+  v.members = members.device();
+  return v;
+}
+
+void BodyStore::push_all() {
+  DeviceArray<Real>* all[] = {&x, &y, &z, &vx, &vy, &vz, &qw, &qx, &qy, &qz, &lx, &ly, &lz, &ix, &iy, &iz,
+                              &inv_mass, &fx, &fy, &fz, &tx, &ty, &tz, &roll, &rmax};
+  for (auto* a : all) a->push();
+}
+
+void BodyStore::pull_all() {
+  DeviceArray<Real>* all[] = {&x, &y, &z, &vx, &vy, &vz, &qw, &qx, &qy, &qz, &lx, &ly, &lz, &ix, &iy, &iz,
+                              &inv_mass, &fx, &fy, &fz, &tx, &ty, &tz, &roll, &rmax};
+  for (auto* a : all) a->pull();
 }
 
 }  // namespace drydem

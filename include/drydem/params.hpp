@@ -13,6 +13,7 @@ struct Features {
   bool wall = true;       // printing plate at z = 0
   bool gravity = true;
   bool drag = true;       // Stokes drag of the background fluid
+  bool bodies = false;    // rigid platelets present: body kernels and arrays
 };
 
 struct ContactParams {

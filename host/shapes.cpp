@@ -1,0 +1,128 @@
+#include "shapes.hpp"
+#include <Eigen/Dense>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include "config.hpp"
+
+namespace drydem {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
+Shape make_platelet(double aspect_ratio, int layers, double R, double density) {
+  if (!(aspect_ratio >= 1)) throw ConfigError("platelet.aspect_ratio: must be >= 1");
+  if (layers < 1) throw ConfigError("platelet.layers: must be >= 1");
+  Shape s;
+  const double t = 2 * R * layers, D = aspect_ratio * t, a = 2 * R;
+  const double reach = D / 2 - R;
+  if (reach < 0) throw ConfigError("platelet.aspect_ratio: a disc this small holds no DEM particle");
+  s.name = "platelet(r_e=" + std::to_string(aspect_ratio) + ", layers=" + std::to_string(layers) + ")";
+  const int m = static_cast<int>(std::ceil(reach / a)) + 2;
+  for (int k = 0; k < layers; ++k) {
+    const double z = (k - 0.5 * (layers - 1)) * a;
+    for (int j = -m; j <= m; ++j)
+      for (int i = -m; i <= m; ++i) {
+        // Triangular lattice, one point at the origin: symmetric under inversion, so the
+        // centroid of the constituents is exactly the disc's centre.
+        const double x = a * (i + 0.5 * j), y = a * (std::sqrt(3.0) / 2 * j);
+        if (x * x + y * y <= reach * reach * (1 + 1e-12)) {
+          s.ox.push_back(x);
+          s.oy.push_back(y);
+          s.oz.push_back(z);
+          s.radius.push_back(R);
+        }
+      }
+  }
+  s.diameter = D;
+  s.thickness = t;
+  s.mass = density * kPi * D * D * t / 4;
+  s.inertia = {s.mass * (3 * D * D / 4 + t * t) / 12, s.mass * (3 * D * D / 4 + t * t) / 12, s.mass * D * D / 8};
+  return s;
+}
+
+Shape shape_from_spheres(std::vector<double> x, std::vector<double> y, std::vector<double> z, std::vector<double> r,
+                         double density, const std::string& name) {
+  const std::size_t n = x.size();
+  if (n == 0) throw ConfigError("platelet.shape_file: '" + name + "' holds no particles");
+  double M = 0;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  std::vector<double> m(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    m[i] = 4.0 / 3.0 * kPi * density * r[i] * r[i] * r[i];
+    M += m[i];
+    c += m[i] * Eigen::Vector3d(x[i], y[i], z[i]);
+  }
+  c /= M;
+  Eigen::Matrix3d I = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d d = Eigen::Vector3d(x[i], y[i], z[i]) - c;
+    I += m[i] * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+    I += 0.4 * m[i] * r[i] * r[i] * Eigen::Matrix3d::Identity();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(I);
+  Eigen::Matrix3d axes = es.eigenvectors();   // columns: principal axes, ascending moments
+  if (axes.determinant() < 0) axes.col(2) = -axes.col(2);
+  Shape s;
+  s.name = name;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d b = axes.transpose() * (Eigen::Vector3d(x[i], y[i], z[i]) - c);
+    s.ox.push_back(b.x());
+    s.oy.push_back(b.y());
+    s.oz.push_back(b.z());
+    s.radius.push_back(r[i]);
+  }
+  s.mass = M;
+  s.inertia = {es.eigenvalues()(0), es.eigenvalues()(1), es.eigenvalues()(2)};
+  return s;
+}
+
+Shape read_shape_csv(const std::string& path, double density) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError("platelet.shape_file: cannot open '" + path + "'");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> head;
+  {
+    std::istringstream is(line);
+    std::string h;
+    while (std::getline(is, h, ',')) {
+      while (!h.empty() && (h.back() == '\r' || h.back() == ' ')) h.pop_back();
+      while (!h.empty() && h.front() == ' ') h.erase(h.begin());
+      head.push_back(h);
+    }
+  }
+  int col[4] = {-1, -1, -1, -1};
+  const char* names[4] = {"x", "y", "z", "radius"};
+  for (int k = 0; k < 4; ++k) {
+    for (std::size_t h = 0; h < head.size(); ++h)
+      if (head[h] == names[k]) col[k] = static_cast<int>(h);
+    if (col[k] < 0) throw ConfigError("platelet.shape_file: '" + path + "' has no column '" + names[k] + "' (needs x,y,z,radius)");
+  }
+  std::vector<double> v[4];
+  int lineno = 1;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<std::string> f;
+    std::istringstream is(line);
+    std::string t;
+    while (std::getline(is, t, ',')) f.push_back(t);
+    for (int k = 0; k < 4; ++k) {
+      double val = 0;
+      try {
+        val = std::stod(f.at(static_cast<std::size_t>(col[k])));
+      } catch (...) {
+        throw ConfigError("platelet.shape_file: " + path + ":" + std::to_string(lineno) + ": column '" + names[k] +
+                          "' is not a number");
+      }
+      if (!std::isfinite(val) || (k == 3 && val <= 0))
+        throw ConfigError("platelet.shape_file: " + path + ":" + std::to_string(lineno) + ": bad '" + names[k] + "'");
+      v[k].push_back(val);
+    }
+  }
+  return shape_from_spheres(v[0], v[1], v[2], v[3], density, path);
+}
+
+}  // namespace drydem

@@ -1,0 +1,164 @@
+// rigid_body: platelets as rigid bodies of DEM particles. rigid_reduce sums constituent
+// forces to bodies; body_kick_drift / body_kick integrate the centre of mass by velocity
+// Verlet and the orientation by Omelyan's quaternion scheme; place_constituents puts the
+// constituents where the body pose says.
+#include <cmath>
+#include "contact_rolling.hpp"
+#include "drag.hpp"
+#include "drydem/offload.hpp"
+#include "kernels.hpp"
+#include "quaternion.hpp"
+
+namespace drydem {
+namespace {
+
+DRYDEM_INLINE Quat body_q(const BodyView& b, Index k) { return Quat{b.qw[k], b.qx[k], b.qy[k], b.qz[k]}; }
+
+// Angular velocity in the body frame from the lab angular momentum.
+DRYDEM_INLINE Vec3 omega_body(const BodyView& b, Index k, const Quat& q, Vec3 L) {
+  const Vec3 lb = rotate_inverse(q, L);
+  return Vec3{lb.x / b.ix[k], lb.y / b.iy[k], lb.z / b.iz[k]};
+}
+
+DRYDEM_INLINE Real wrap(Real x, Real L) {
+  x -= L * std::floor(x / L);
+  return x >= L ? x - L : x;
+}
+
+DRYDEM_INLINE Real min_image(Real d, Real L, bool periodic) {
+  if (!periodic) return d;
+  const Real half = Real(0.5) * L;
+  return d > half ? d - L : (d < -half ? d + L : d);
+}
+
+DRYDEM_INLINE void body_half_kick(const BodyView& b, Index k, const StepParams& s, bool gravity, bool rolling, Real h) {
+  const Real im = b.inv_mass[k];
+  Real ax = b.fx[k] * im, ay = b.fy[k] * im, az = b.fz[k] * im;
+  if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
+  b.vx[k] += h * ax; b.vy[k] += h * ay; b.vz[k] += h * az;
+  Vec3 L{b.lx[k] + h * b.tx[k], b.ly[k] + h * b.ty[k], b.lz[k] + h * b.tz[k]};
+  // Rolling resistance: an impulse of at most h * limit against the rotation, never reversing it.
+  if (rolling) L = rolling_stop(L, h * b.roll[k]);
+  b.lx[k] = L.x; b.ly[k] = L.y; b.lz[k] = L.z;
+}
+
+}  // namespace
+
+void rigid_reduce(Features f, ParticleView p, BodyView b, StepParams s) {
+  const Index nb = b.n;
+  const bool drag = f.drag;
+  DRYDEM_FOR(firstprivate(p, b, s))
+  for (Index k = 0; k < nb; ++k) {
+    const Quat q = body_q(b, k);
+    Vec3 F{0, 0, 0}, T{0, 0, 0};
+    Real L = 0;
+    for (Index m = b.member_start[k]; m < b.member_start[k + 1]; ++m) {
+      const Index i = b.members[m];
+      Vec3 fi{p.fx[i], p.fy[i], p.fz[i]};
+      if (drag) {
+        // Stokes drag on each constituent at its own velocity: also a torque on the body.
+        const Real eta = p.z[i] > s.front_z ? s.eta_dry : s.eta_wet;
+        const Real c = Real(6) * kPi * eta * p.radius[i];
+        fi -= c * Vec3{p.vx[i], p.vy[i], p.vz[i]};
+      }
+      const Vec3 d = rotate(q, Vec3{p.ox[i], p.oy[i], p.oz[i]});
+      F += fi;
+      T += cross(d, fi) + Vec3{p.tx[i], p.ty[i], p.tz[i]};
+      L += p.roll[i];
+    }
+    b.fx[k] = F.x; b.fy[k] = F.y; b.fz[k] = F.z;
+    b.tx[k] = T.x; b.ty[k] = T.y; b.tz[k] = T.z;
+    b.roll[k] = L;
+  }
+}
+
+void body_kick_drift(Features f, BodyView b, Box box, StepParams s) {
+  const Index nb = b.n;
+  const Real h = Real(0.5) * s.dt, dt = s.dt;
+  const bool grav = f.gravity, roll = f.rolling;
+  DRYDEM_FOR(firstprivate(b, box, s))
+  for (Index k = 0; k < nb; ++k) {
+    body_half_kick(b, k, s, grav, roll, h);
+    Real x = b.x[k] + dt * b.vx[k], y = b.y[k] + dt * b.vy[k];
+    if (box.periodic_x) x = wrap(x, box.lx);
+    if (box.periodic_y) y = wrap(y, box.ly);
+    b.x[k] = x; b.y[k] = y;
+    b.z[k] += dt * b.vz[k];
+    // Orientation: Omelyan's step with the body-frame angular velocity at mid-step, found by
+    // fixed-point iteration (L is constant during the drift; three passes converge to
+    // rounding for |omega| dt < 0.1).
+    const Quat q0 = body_q(b, k);
+    const Vec3 L{b.lx[k], b.ly[k], b.lz[k]};
+    Vec3 wb = omega_body(b, k, q0, L);
+    for (int it = 0; it < 3; ++it) {
+      const Quat qm = omelyan_rotate(q0, wb, h);
+      wb = omega_body(b, k, qm, L);
+    }
+    const Quat q1 = normalized(omelyan_rotate(q0, wb, dt));
+    b.qw[k] = q1.w; b.qx[k] = q1.x; b.qy[k] = q1.y; b.qz[k] = q1.z;
+  }
+}
+
+KickOut body_kick(Features f, BodyView b, StepParams s) {
+  const Index nb = b.n;
+  const Real h = Real(0.5) * s.dt;
+  const bool grav = f.gravity, roll = f.rolling;
+  Real amax2 = 0, vmax = 0, ke = 0;
+  Index bad = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : amax2, vmax) reduction(+ : ke, bad)), (amax2, vmax, ke, bad),
+                    firstprivate(b, s))
+  for (Index k = 0; k < nb; ++k) {
+    body_half_kick(b, k, s, grav, roll, h);
+    const Real im = b.inv_mass[k];
+    Real ax = b.fx[k] * im, ay = b.fy[k] * im, az = b.fz[k] * im;
+    if (grav) { ax += s.gx; ay += s.gy; az += s.gz; }
+    const Quat q = body_q(b, k);
+    const Vec3 L{b.lx[k], b.ly[k], b.lz[k]};
+    const Vec3 w = rotate(q, omega_body(b, k, q, L));
+    const Real v2 = b.vx[k] * b.vx[k] + b.vy[k] * b.vy[k] + b.vz[k] * b.vz[k];
+    const Real a2 = ax * ax + ay * ay + az * az;
+    // The fastest constituent moves at most |v| + |omega| r_max.
+    const Real vc = std::sqrt(v2) + norm(w) * b.rmax[k];
+    amax2 = a2 > amax2 ? a2 : amax2;
+    vmax = vc > vmax ? vc : vmax;
+    ke += Real(0.5) * (v2 / im + dot(w, L));
+    if (!(std::isfinite(a2) && std::isfinite(vc) && std::isfinite(b.x[k]) && std::isfinite(b.z[k]) &&
+          std::isfinite(q.w)))
+      bad += 1;
+  }
+  KickOut out;
+  out.a_max = std::sqrt(amax2);
+  out.v_max = vmax;
+  out.kinetic = ke;
+  out.nonfinite = bad;
+  return out;
+}
+
+Real place_constituents(ParticleView p, BodyView b, Box box) {
+  const Index n = p.n;
+  Real disp2 = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, b, box))
+  for (Index i = 0; i < n; ++i) {
+    const BodyId k = p.body[i];
+    if (k < 0) continue;
+    const Quat q = body_q(b, k);
+    const Vec3 L{b.lx[k], b.ly[k], b.lz[k]};
+    const Vec3 w = rotate(q, omega_body(b, k, q, L));
+    const Vec3 d = rotate(q, Vec3{p.ox[i], p.oy[i], p.oz[i]});
+    Real x = b.x[k] + d.x, y = b.y[k] + d.y;
+    if (box.periodic_x) x = wrap(x, box.lx);
+    if (box.periodic_y) y = wrap(y, box.ly);
+    p.x[i] = x; p.y[i] = y; p.z[i] = b.z[k] + d.z;
+    const Vec3 v = Vec3{b.vx[k], b.vy[k], b.vz[k]} + cross(w, d);
+    p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
+    p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
+    const Real dx = min_image(p.x[i] - p.x0[i], box.lx, box.periodic_x);
+    const Real dy = min_image(p.y[i] - p.y0[i], box.ly, box.periodic_y);
+    const Real dz = p.z[i] - p.z0[i];
+    const Real d2 = dx * dx + dy * dy + dz * dz;
+    disp2 = d2 > disp2 ? d2 : disp2;
+  }
+  return disp2;
+}
+
+}  // namespace drydem

@@ -102,6 +102,7 @@ add_library(drydem_host STATIC
   host/config.cpp
   host/scene_file.cpp
   host/shapes.cpp
+  host/diagnostics.cpp
   host/engine.cpp
   host/output.cpp
   host/run.cpp

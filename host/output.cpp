@@ -1,4 +1,5 @@
 #include "output.hpp"
+#include "diagnostics.hpp"
 #include <hdf5.h>
 #include <cerrno>
 #include <cstdio>
@@ -117,6 +118,22 @@ void RunOutput::write_fields(long long group, const Snapshot& s) {
   write_1d_i64(g, "id", s.id);
   std::vector<std::int64_t> body(s.body.begin(), s.body.end());
   write_1d_i64(g, "body", body);
+  if (!s.bx.empty()) {
+    // Rigid bodies: pose, velocities and the orientation vector p = R(q) e_x.
+    hid_t b = H5Gcreate2(g, "bodies", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const std::size_t nb = s.bx.size();
+    std::vector<double> px(nb), py(nb), pz(nb);
+    for (std::size_t k = 0; k < nb; ++k) {
+      const Eigen::Vector3d p = orientation_vector(s.bqw[k], s.bqx[k], s.bqy[k], s.bqz[k]);
+      px[k] = p.x(); py[k] = p.y(); pz[k] = p.z();
+    }
+    const std::pair<const char*, const std::vector<double>*> bf[] = {
+        {"x", &s.bx},   {"y", &s.by},   {"z", &s.bz},   {"qw", &s.bqw}, {"qx", &s.bqx}, {"qy", &s.bqy},
+        {"qz", &s.bqz}, {"vx", &s.bvx}, {"vy", &s.bvy}, {"vz", &s.bvz}, {"wx", &s.bwx}, {"wy", &s.bwy},
+        {"wz", &s.bwz}, {"px", &px},    {"py", &py},    {"pz", &pz}};
+    for (const auto& f : bf) write_1d(b, f.first, f.second->data(), f.second->size());
+    H5Gclose(b);
+  }
 }
 
 void RunOutput::sample(const std::vector<std::pair<std::string, double>>& values) {

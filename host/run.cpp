@@ -157,6 +157,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   s["status"] = status;
   if (!message.empty()) s["message"] = message;
   s["particles"] = n;
+  s["bodies"] = E.body_count();
   s["steps"] = E.steps();
   s["sim_time_s"] = E.time();
   s["wall_time_s"] = wall;
@@ -169,7 +170,8 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   s["dt_bound_steps"] = bounds;
   s["features"] = {{"friction", E.features().friction}, {"rolling", E.features().rolling},
                    {"bridges", E.features().bridges},   {"wall", E.features().wall},
-                   {"gravity", E.features().gravity},   {"drag", E.features().drag}};
+                   {"gravity", E.features().gravity},   {"drag", E.features().drag},
+                   {"bodies", E.features().bodies}};
   s["final"] = {{"kinetic_energy_J", E.last_kick().kinetic},
                 {"max_speed_m_per_s", E.last_kick().v_max},
                 {"max_overlap_ratio", E.last_pair().max_overlap_ratio},

@@ -207,3 +207,40 @@ TEST(Cli, NonFiniteStateStopsWithExit3NamingParticleAndStep) {
   EXPECT_GT(H5Lexists(f, "/frames/0", H5P_DEFAULT), 0);
   H5Fclose(f);
 }
+
+TEST(Cli, PlateletsFromABodiesFileRunAndAppearInTheFrames) {
+  const fs::path d = scratch("bodies");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "b.csv",
+        "x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n"
+        "9e-6,9e-6,5e-6,1,0,0,0,0,0,0,0,0,0\n"
+        "9e-6,9e-6,8e-6,0.9238795,0,0.3826834,0,0,0,-0.01,0,0,0\n");
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\nbodies_file = \"" + (d / "b.csv").string() +
+                          "\"\n[box]\nlx = 18e-6\nly = 18e-6\n[run]\nmax_steps = 20\nmax_time = 1\nprogress = false\n");
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(std::ifstream(d / "out" / "summary.json"));
+  EXPECT_EQ(j["bodies"].get<int>(), 2);
+  EXPECT_EQ(j["particles"].get<int>(), 2 + 2 * 109);
+  EXPECT_TRUE(j["features"]["bodies"].get<bool>());
+  hid_t f = H5Fopen((d / "out" / "run.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  double px[2] = {0, 0}, pz[2] = {0, 0};
+  for (auto [name, buf] : {std::pair{"/frames/0/bodies/px", px}, std::pair{"/frames/0/bodies/pz", pz}}) {
+    hid_t ds = H5Dopen2(f, name, H5P_DEFAULT);
+    ASSERT_GE(ds, 0) << name;
+    H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf);
+    H5Dclose(ds);
+  }
+  H5Fclose(f);
+  // Body 0 at rest orientation: p = e_x; body 1 turned 45 degrees about y: p = (cos, 0, -sin).
+  EXPECT_NEAR(px[0], 1.0, 1e-12);
+  EXPECT_NEAR(px[1], std::sqrt(0.5), 1e-6);
+  EXPECT_NEAR(pz[1], -std::sqrt(0.5), 1e-6);
+  // A bad bodies file is a configuration error naming the file and line.
+  write(d / "bad.csv", "x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n1e-6,1e-6,1e-6,0,0,0,0,0,0,0,0,0,0\n");
+  const Result bad = run_cli("run " + (d / "c.toml").string() + " --scene.bodies_file " + (d / "bad.csv").string() +
+                             " --out " + (d / "out2").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("bad.csv:2"), std::string::npos) << bad.output;
+}

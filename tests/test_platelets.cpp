@@ -6,6 +6,7 @@
 #include <random>
 #include "drydem/offload.hpp"
 #include "quaternion.hpp"
+#include "diagnostics.hpp"
 #include "shapes.hpp"
 #include "test_util.hpp"
 
@@ -380,4 +381,23 @@ TEST(Platelet, ConstituentsOfOneBodyNeverInteract) {
   ASSERT_LT(fz, 0);   // body 0 is below body 1: pushed down
   EXPECT_NEAR(bs.fz[0] / fz, 1.0, kDouble ? 1e-12 : 1e-5);
   EXPECT_EQ(bs.fz[1], -bs.fz[0]);
+}
+
+TEST(Orientation, TensorOfIsotropicAndAlignedSets) {
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> g;
+  std::vector<Eigen::Vector3d> iso, aligned;
+  for (int k = 0; k < 200000; ++k) {
+    const Eigen::Vector3d p = orientation_vector(g(rng), g(rng), g(rng), g(rng));
+    EXPECT_NEAR(p.norm(), 1.0, 1e-12);
+    iso.push_back(p);
+    aligned.push_back(orientation_vector(1, 0, 0, g(rng) * 1e-9));   // about e_x, a tiny turn about z
+  }
+  const Eigen::Matrix3d A = orientation_tensor(iso);
+  EXPECT_NEAR(A.trace(), 1.0, 1e-12);
+  // Uniform random rotations: A = I / 3 up to sampling noise (sd ~ 0.3 / sqrt(N) ~ 7e-4).
+  EXPECT_LT((A - Eigen::Matrix3d::Identity() / 3).cwiseAbs().maxCoeff(), 4e-3);
+  EXPECT_NEAR(orientation_tensor(aligned)(0, 0), 1.0, 1e-12);
+  EXPECT_NEAR(polar_angle_deg(Eigen::Vector3d(1, 0, 0)), 90.0, 1e-12);
+  EXPECT_NEAR(polar_angle_deg(Eigen::Vector3d(0, 0, -1)), 0.0, 1e-12);
 }

@@ -27,6 +27,9 @@
 #include "config.hpp"
 #include "engine.hpp"
 #include "scene.hpp"
+#include "shapes.hpp"
+#include <Eigen/Geometry>
+#include <random>
 
 #ifndef DRYDEM_DEFAULT_DATA
 #define DRYDEM_DEFAULT_DATA "../shared/data/dense-hertz-20k.csv"
@@ -46,6 +49,7 @@ struct Workload {
   int tile_x = 1, tile_y = 1;
   long long keep = 0;   // > 0: cut at the height that keeps this many particles of one tile
   int default_steps = 500;
+  int composition = 0;  // 1: the paper's 20 % platelets + 30 % spheres; 2: the same particles all free
 };
 
 const std::vector<Workload>& workloads() {
@@ -54,6 +58,8 @@ const std::vector<Workload>& workloads() {
       {"dense-1e4", 1, 1, 10000, 500},
       {"dense-1e5", 5, 1, 0, 500},
       {"dense-1e6", 7, 7, 0, 100},
+      {"platelets", 1, 1, 0, 500, 1},
+      {"platelets-as-spheres", 1, 1, 0, 500, 2},
   };
   return w;
 }
@@ -79,6 +85,69 @@ drydem::Config peer_config(const std::string& data) {
   c.skin = 5e-8;
   c.progress = false;
   return c;
+}
+
+// The paper's composition in the peer's 18 x 25 um box, 10 um high: default platelets
+// (aspect ratio 12, 109 DEM particles) at phi_Pl = 0.2 in flat layers with a small random
+// tilt, spheres at phi_Sp = 0.3 on a lattice around them. as_spheres turns every constituent
+// into a free sphere at the same place: the same particles, contacts and work, no bodies.
+drydem::Scene composition_scene(bool as_spheres) {
+  const double R = 0.25e-6, H = 10e-6, V = kBaseLx * kBaseLy * H;
+  const drydem::Shape sh = drydem::make_platelet(12, 1, R, 4000);
+  const double vpl = 3.14159265358979 * sh.diameter * sh.diameter / 4 * sh.thickness;
+  const int npl = static_cast<int>(std::lround(0.2 * V / vpl));
+  const long long nsp = std::llround(0.3 * V / (4.0 / 3.0 * 3.14159265358979 * R * R * R));
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  drydem::Scene s;
+  s.shapes.push_back(sh);
+  const int per_layer = 12, layers = (npl + per_layer - 1) / per_layer;
+  std::vector<Eigen::Vector3d> cons;
+  for (int k = 0; k < npl; ++k) {
+    const int l = k / per_layer, c = k % per_layer;
+    drydem::BodyInit b;
+    b.x = (c % 3 + 0.5) * kBaseLx / 3;
+    b.y = (c / 3 + 0.5) * kBaseLy / 4;
+    b.z = (l + 0.5) * H / layers;
+    const double tilt = 0.08 * u(rng), turn = 3.14159265358979 * u(rng);
+    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ())) *
+                                 Eigen::Quaterniond(Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()));
+    b.q[0] = q.w(); b.q[1] = q.x(); b.q[2] = q.y(); b.q[3] = q.z();
+    s.bodies.push_back(b);
+    for (std::size_t i = 0; i < sh.size(); ++i)
+      cons.push_back(Eigen::Vector3d(b.x, b.y, b.z) + q.toRotationMatrix() * Eigen::Vector3d(sh.ox[i], sh.oy[i], sh.oz[i]));
+  }
+  // Lattice sites clear of every constituent (periodic in x, y).
+  const double a = 0.52e-6;
+  std::vector<Eigen::Vector3d> sites;
+  for (double z = R; z < H - R; z += a)
+    for (double y = 0.5 * a; y < kBaseLy; y += a)
+      for (double x = 0.5 * a; x < kBaseLx; x += a) {
+        bool clear = true;
+        for (const auto& c : cons) {
+          double dx = x - c.x(), dy = y - c.y();
+          dx -= kBaseLx * std::round(dx / kBaseLx);
+          dy -= kBaseLy * std::round(dy / kBaseLy);
+          const double dz = z - c.z();
+          if (dx * dx + dy * dy + dz * dz < 4.2 * R * R) { clear = false; break; }
+        }
+        if (clear) sites.emplace_back(x, y, z);
+      }
+  std::shuffle(sites.begin(), sites.end(), rng);
+  sites.resize(std::min<std::size_t>(sites.size(), static_cast<std::size_t>(nsp)));
+  for (const auto& p : sites) {
+    const double v[10] = {p.x(), p.y(), p.z(), 0, 0, 0, 0, 0, 0, R};
+    s.push(static_cast<std::int64_t>(s.size()), -1, v);
+  }
+  if (as_spheres) {
+    for (const auto& c : cons) {
+      const double v[10] = {c.x(), c.y(), c.z(), 0, 0, 0, 0, 0, 0, R};
+      s.push(static_cast<std::int64_t>(s.size()), -1, v);
+    }
+    s.bodies.clear();
+    s.shapes.clear();
+  }
+  return s;
 }
 
 // Height between the keep-th and the (keep+1)-th lowest centre: z < max_z keeps `keep`.
@@ -138,7 +207,8 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   drydem::validate(cfg);
   // make_scene offsets the tiles by cfg.lx/cfg.ly: build with the base box, then give the
   // engine the tiled box.
-  const drydem::Scene scene = drydem::make_scene(cfg);
+  const drydem::Scene scene = w.composition ? composition_scene(w.composition == 2) : drydem::make_scene(cfg);
+  if (w.composition) r["composition"] = {{"phi_platelets", 0.2}, {"phi_spheres", 0.3}, {"platelet_particles", 109}};
   cfg.lx = kBaseLx * w.tile_x;
   cfg.ly = kBaseLy * w.tile_y;
   r["tiles"] = {w.tile_x, w.tile_y};
@@ -201,7 +271,8 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   }
   r["device_bytes"] = eng.device_bytes();
   const auto& f = eng.features();
-  r["features"] = {{"friction", f.friction}, {"rolling", f.rolling}, {"bridges", f.bridges},
+  r["bodies"] = eng.body_count();
+  r["features"] = {{"friction", f.friction}, {"rolling", f.rolling}, {"bridges", f.bridges}, {"bodies", f.bodies},
                    {"wall", f.wall},         {"gravity", f.gravity}, {"drag", f.drag}};
   if (w.name == "peer") r["peer"] = {{"lammps_2ranks_particle_steps_per_s", kLammpsRef}};
   return r;

@@ -119,8 +119,8 @@ void add_config_options(CLI::App& app, Config& c) {
 }
 
 void validate(const Config& c) {
-  if (c.scene_kind == "file" && c.scene_file.empty())
-    throw ConfigError("scene.file: required when scene.kind = \"file\"");
+  if (c.scene_kind == "file" && c.scene_file.empty() && c.bodies_file.empty())
+    throw ConfigError("scene.file: required when scene.kind = \"file\" (or give scene.bodies_file)");
   if (c.scene_kind != "file" && (c.tile_x != 1 || c.tile_y != 1))
     throw ConfigError("scene.tile_x/tile_y: only a file scene can be tiled");
   if (c.scene_kind == "lattice") {

@@ -104,8 +104,14 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
   front_start_ = cfg.front_start >= 0 ? cfg.front_start : ztop;
   const double reach = 2 * rmax_ + extra_cut_ + cfg.skin;
   if (cfg.periodic && (cfg.lx < 2 * reach || cfg.ly < 2 * reach))
-    throw ConfigError("box.lx/box.ly: the periodic box must be at least twice the neighbour reach (" +
-                      std::to_string(2 * reach) + " m: two diameters + bridge rupture distance + skin)");
+  {
+    char m[256];
+    std::snprintf(m, sizeof m,
+                  "box.lx/box.ly: the periodic box (%.4g x %.4g m) must be at least %.4g m, twice the neighbour reach "
+                  "(largest diameter + bridge rupture distance + skin = %.4g m)",
+                  cfg.lx, cfg.ly, 2 * reach, reach);
+    throw ConfigError(m);
+  }
   if (cfg.neighbor_list == "half" && !half_list_supported())
     throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
   nl_.half = nl_old_.half = cfg.neighbor_list == "half" || (cfg.neighbor_list == "auto" && half_list_supported());
@@ -292,7 +298,8 @@ void Engine::choose_dt() {
   const double E_eff = cp_.E_eff, G_eff = cp_.G_eff;
   const double Reff = 0.5 * rmin_, meff = 0.5 * mmin_;
   const double vrel = 2 * kick_.v_max;
-  const double h_imp = std::pow(15.0 * meff * vrel * vrel / (16.0 * E_eff * std::sqrt(Reff)), 0.4);
+  // Head-on impact at vrel: (1/2) m v^2 = (4/15) E_eff sqrt(R) h^(5/2) for f = (2/3) E_eff sqrt(R) h^(3/2).
+  const double h_imp = std::pow(15.0 * meff * vrel * vrel / (8.0 * E_eff * std::sqrt(Reff)), 0.4);
   const double h_ref = std::max({double(pair_.max_overlap_ratio) * rmin_, h_imp, 1e-3 * rmin_});
   // Tangential springs also drive rotation: effective inverse mass (1 + R^2 m / I) / m = 3.5 / m.
   double k = std::max(E_eff * std::sqrt(Reff * h_ref), 3.5 * (8.0 / 3.0) * G_eff * std::sqrt(Reff * h_ref));

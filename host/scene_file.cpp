@@ -96,7 +96,7 @@ void write_scene_csv(const std::string& path, const Scene& s) {
 
 Scene make_scene(const Config& c) {
   Scene s;
-  if (c.scene_kind == "file") {
+  if (c.scene_kind == "file" && !c.scene_file.empty()) {
     const Scene base = read_scene_csv(c.scene_file);
     std::int64_t max_id = 0;
     for (auto i : base.id) max_id = i > max_id ? i : max_id;
@@ -110,7 +110,7 @@ Scene make_scene(const Config& c) {
                                 base.wz[i], base.radius[i]};
           s.push(base.id[i] + copy * (max_id + 1), base.body[i], v);
         }
-  } else {  // lattice: a jittered simple-cubic stack of spheres
+  } else if (c.scene_kind == "lattice") {  // a jittered simple-cubic stack of spheres
     std::mt19937_64 rng(12345);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     const double a = c.lattice_spacing;

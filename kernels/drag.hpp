@@ -16,8 +16,10 @@ constexpr Real kPi = Real(3.14159265358979323846);
 // One velocity component after a kick of length h under drag rate 1/tau = gamma.
 inline Real drag_kick(Real v, Real a, Real gamma, Real h) {
   if (gamma <= Real(0)) return v + h * a;
-  const Real one_minus_e = -std::expm1(-gamma * h);   // 1 - e^(-h/tau), accurate for small h
-  return v - v * one_minus_e + (a / gamma) * one_minus_e;
+  // e^(-h/tau) and 1 - e^(-h/tau) each computed directly: no cancellation at small or large h.
+  const Real e = std::exp(-gamma * h);
+  const Real one_minus_e = -std::expm1(-gamma * h);
+  return v * e + (a / gamma) * one_minus_e;
 }
 
 }  // namespace drydem

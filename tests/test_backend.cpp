@@ -44,7 +44,7 @@ TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
   if (kOffload) EXPECT_EQ(double(e.store().z[0]), 5e-6);   // host copy stale until pulled
   const Snapshot q = e.snapshot();
   const double t = 1e-5;
-  EXPECT_NEAR(q.z[0], 5e-6 - 0.5 * 9.81 * t * t, 1e-15);
+  EXPECT_NEAR(q.z[0], 5e-6 - 0.5 * 9.81 * t * t, sizeof(Real) == 8 ? 1e-15 : 2e-12);
   EXPECT_NEAR(q.vz[0], -9.81 * t, sizeof(Real) == 8 ? 1e-15 : 1e-9);
 }
 

@@ -191,7 +191,8 @@ TEST(Cli, NonFiniteStateStopsWithExit3NamingParticleAndStep) {
   write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet +
                           "[time]\ndt = 1e-3\n[output]\nframe_interval = 1e-3\n");
   const Result r = run_cli("run " + (d / "c.toml").string() +
-                           " --run.max_time 1 --wall.enabled true --gravity.enabled true --gravity.gz -1e150 --out " +
+                           " --run.max_time 1 --wall.enabled true --gravity.enabled true --gravity.gz " +
+                           (sizeof(drydem::Real) == 8 ? "-1e150" : "-1e15") + " --out " +
                            (d / "out").string());
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("non-finite"), std::string::npos) << r.output;

@@ -335,10 +335,12 @@ TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
   double fscale = 0;
   for (std::size_t i = 0; i < a.x.size(); ++i) fscale = std::max(fscale, std::abs(a.fx[i]) + std::abs(a.fz[i]));
   for (std::size_t i = 0; i < a.x.size(); ++i) {
-    ASSERT_NEAR(a.x[i], b.x[i], 1e-15) << i;
-    ASSERT_NEAR(a.z[i], b.z[i], 1e-15) << i;
-    ASSERT_NEAR(a.fx[i], b.fx[i], 1e-9 * fscale) << i;
-    ASSERT_NEAR(a.fz[i], b.fz[i], 1e-9 * fscale) << i;
+    const double dx = sizeof(Real) == 8 ? 1e-15 : 1e-11;   // positions ~4e-6 m
+    ASSERT_NEAR(a.x[i], b.x[i], dx) << i;
+    ASSERT_NEAR(a.z[i], b.z[i], dx) << i;
+    const double df = sizeof(Real) == 8 ? 1e-9 : 1e-3;
+    ASSERT_NEAR(a.fx[i], b.fx[i], df * fscale) << i;
+    ASSERT_NEAR(a.fz[i], b.fz[i], df * fscale) << i;
   }
   EXPECT_EQ(full.last_pair().contacts, half.last_pair().contacts);
 }

@@ -34,7 +34,7 @@ TEST(ViscousLaw, OpposesRelativeNormalVelocityAndScalesWithContactRadius) {
   // Units of a force: eta [Pa s] * sqrt(R h) [m] * v [m/s]; doubling h scales by sqrt(2).
   EXPECT_NEAR(viscous_normal_force(eta, R, 2 * h, Real(0.1)) / viscous_normal_force(eta, R, h, Real(0.1)),
               std::sqrt(2.0), kEps * 10);
-  EXPECT_NEAR(viscous_normal_force(eta, R, h, Real(0.1)), -0.1 * std::sqrt(1.25e-7 * 1e-8) * 0.1, 1e-20);
+  EXPECT_NEAR(viscous_normal_force(eta, R, h, Real(0.1)) / (-0.1 * std::sqrt(1.25e-7 * 1e-8) * 0.1), 1.0, 10 * kEps);
 }
 
 TEST(TangentialSpring, ElasticBelowTheCoulombLimit) {

@@ -33,8 +33,10 @@ Impact head_on(double v, double eta, bool plate, double steps_per_contact = 4000
   if (plate) {
     add(s, 5e-6, 5e-6, kR + gap, 0, 0, -v);
   } else {
-    add(s, 5e-6 - kR - gap / 2, 5e-6, 5e-6, v / 2);
-    add(s, 5e-6 + kR + gap / 2, 5e-6, 5e-6, -v / 2);
+    // Centred on x = 0: steps move a particle by ~1e-12 m, which a float position keeps only
+    // near the origin.
+    add(s, -kR - gap / 2, 5e-6, 5e-6, v / 2);
+    add(s, kR + gap / 2, 5e-6, 5e-6, -v / 2);
   }
   Engine e(c, s);
   auto overlap = [&](const Snapshot& q) { return plate ? kR - q.z[0] : 2 * kR - (q.x[1] - q.x[0]); };
@@ -308,7 +310,7 @@ TEST(Drag, VelocityDecaysExponentiallyAtAnyStep) {
     Scene s;
     add(s, 5e-6, 5e-6, 5e-6, 1e-3, -2e-3, 0);
     Engine e(c, s);
-    const int n = ratio < 1 ? 200 : 3;
+    const int n = ratio < 1 ? 200 : (ratio > 10 ? 1 : 3);   // keep e^(-t/tau) a normal float
     for (int i = 0; i < n; ++i) e.step();
     const Snapshot q = e.snapshot();
     const double expect = std::exp(-e.time() / tau);

@@ -1,5 +1,6 @@
 // drydem host: the subcommands. Each takes the arguments after its own name.
 #pragma once
+#include <string>
 
 namespace drydem {
 
@@ -12,6 +13,11 @@ enum ExitCode : int {
 };
 
 int run_main(int argc, char** argv);
+int build_scene_main(int argc, char** argv);
+// Shared by run and build-scene: -1 to go on, else the exit code.
+struct Config;
+int parse_config_command(const char* name, const char* what, int argc, char** argv, Config& cfg,
+                         std::string& out_dir, std::string& resolved);
 int info_main(int argc, char** argv);
 // Number of offload devices the OpenMP runtime sees (kernels/device_memory.cpp).
 int offload_device_count();

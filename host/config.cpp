@@ -54,8 +54,8 @@ void add_config_options(CLI::App& app, Config& c) {
   auto flag = [&](const char* name, bool& var, const char* help) {
     return app.add_option(name, var, help)->capture_default_str();
   };
-  opt("--scene.kind", c.scene_kind, "scene source: file (a CSV of particles) or lattice")
-      ->check(CLI::IsMember({"file", "lattice"}));
+  opt("--scene.kind", c.scene_kind, "scene source: file (CSVs of particles and bodies), lattice or filament")
+      ->check(CLI::IsMember({"file", "lattice", "filament"}));
   opt("--scene.file", c.scene_file, "CSV of particles: id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius (SI)");
   opt("--scene.bodies_file", c.bodies_file, "CSV of rigid bodies: x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz (SI)");
   opt("--platelet.aspect_ratio", c.aspect_ratio, "platelet aspect ratio r_e = D / t")->check(kAtLeastOne);
@@ -73,6 +73,19 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--scene.lattice_z0", c.lattice_z0, "height of the lowest layer, m")->check(kFinite);
   opt("--scene.lattice_jitter", c.lattice_jitter, "random offset, fraction of the spacing")->check(kFraction);
   opt("--scene.lattice_speed", c.lattice_speed, "random initial velocity scale, m/s")->check(kNonNegative);
+  opt("--filament.lz", c.lz, "RVE height (filament diameter), m")->check(kPositive);
+  opt("--filament.bins", c.bins, "bins along z with their own target orientation tensor")->check(kAtLeastOne);
+  for (auto [key, vec] : {std::pair{"--filament.a_xx", &c.a_xx}, std::pair{"--filament.a_yy", &c.a_yy},
+                          std::pair{"--filament.a_zz", &c.a_zz}, std::pair{"--filament.a_xy", &c.a_xy},
+                          std::pair{"--filament.a_xz", &c.a_xz}, std::pair{"--filament.a_yz", &c.a_yz}})
+    app.add_option(key, *vec, "target orientation tensor entry per bin (1 or filament.bins values)")
+        ->delimiter(',')
+        ->check(kFinite);
+  opt("--filament.phi_platelets", c.phi_platelets, "platelet volume fraction")->check(kFraction);
+  opt("--filament.phi_spheres", c.phi_spheres, "sphere volume fraction")->check(kFraction);
+  opt("--filament.sphere_radius", c.sphere_radius, "sphere radius, m")->check(kPositive);
+  opt("--filament.seed", c.seed, "random seed of the fit and the placement");
+  opt("--filament.max_attempts", c.max_attempts, "random tries to place one platelet")->check(kAtLeastOne);
   opt("--box.lx", c.lx, "periodic box length along x, m")->check(kPositive);
   opt("--box.ly", c.ly, "periodic box length along y, m")->check(kPositive);
   flag("--box.periodic", c.periodic, "periodic in x and y");
@@ -135,6 +148,9 @@ void validate(const Config& c) {
                   c.lattice_nx * c.lattice_spacing, c.lattice_ny * c.lattice_spacing, c.lx, c.ly);
     throw ConfigError(m);
   }
+  if (c.scene_kind == "filament" && c.phi_platelets + c.phi_spheres > 0.74)
+    throw ConfigError("filament.phi_platelets + filament.phi_spheres: " + std::to_string(c.phi_platelets + c.phi_spheres) +
+                      " is beyond what these shapes can pack (> 0.74)");
   if (c.bridge_needs_contact && !c.bridge_enabled)
     throw ConfigError("bridge.needs_contact: set, but bridge.enabled is false");
 }
@@ -177,8 +193,16 @@ std::string resolved_toml(const CLI::App& app) {
     if (dot == std::string::npos) continue;
     const std::string sec = name.substr(0, dot), key = name.substr(dot + 1);
     if (!body.count(sec)) order.push_back(sec);
-    std::string v = o->count() ? o->results().back() : o->get_default_str();
     const std::string type = o->get_type_name();
+    if (o->get_expected_max() > 1) {   // a list: every value, or nothing when unset
+      if (o->results().empty()) continue;
+      std::string list;
+      for (const auto& r : o->results()) list += (list.empty() ? "" : ", ") + r;
+      if (!body.count(sec)) order.push_back(sec);
+      body[sec] += key + " = [" + list + "]\n";
+      continue;
+    }
+    std::string v = o->count() ? o->results().back() : o->get_default_str();
     if (type.rfind("TEXT", 0) == 0) {
       std::string q;
       for (char ch : v) q += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
@@ -186,6 +210,7 @@ std::string resolved_toml(const CLI::App& app) {
     } else if (type.rfind("BOOLEAN", 0) == 0) {
       v = (v == "1" || v == "true" || v == "yes" || v == "on") ? "true" : "false";
     }
+    if (!body.count(sec)) order.push_back(sec);
     body[sec] += key + " = " + v + "\n";
   }
   std::ostringstream os;

@@ -33,6 +33,15 @@ struct Config {
   int layers = 1;                    // lattice layers through the thickness
   double platelet_radius = 0.25e-6;  // DEM particle radius of the platelets, m
   std::string shape_file;            // CSV of body-frame offsets x,y,z,radius (instead of the disc)
+  // [filament] (scene.kind = "filament"; box.lx, box.ly are the RVE's periodic lengths)
+  double lz = 30e-6;                 // RVE height (the filament diameter), m
+  int bins = 7;                      // bins along z, each with its target orientation tensor
+  std::vector<double> a_xx, a_yy, a_zz, a_xy, a_xz, a_yz;   // per bin (1 or `bins` values)
+  double phi_platelets = 0.2;        // volume fraction of platelets (solid discs)
+  double phi_spheres = 0.3;          // volume fraction of spheres
+  double sphere_radius = 0.25e-6;    // m
+  unsigned seed = 1;
+  int max_attempts = 50000;          // random tries to place one platelet
   // [box]
   double lx = 18e-6, ly = 25e-6;     // m
   bool periodic = true;

@@ -61,18 +61,18 @@ void write_atomic(const std::string& path, const std::string& text) {
   if (ec) throw OutputError("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
 }
 
-RunOutput::RunOutput(const std::string& dir) : dir_(dir) {
+RunOutput::RunOutput(const std::string& dir, const std::string& name) : dir_(dir), name_(name) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw OutputError("cannot create output folder '" + dir + "': " + ec.message());
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);   // errors are reported by our messages
-  const std::string part = dir + "/run.h5.partial";
+  const std::string part = dir + "/" + name + ".h5.partial";
   file_ = H5Fcreate(part.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (file_ < 0) throw OutputError("cannot create '" + part + "' (is the folder writable?)");
   // A stale complete file from an earlier run in this folder would look like this run's.
-  fs::remove(dir + "/run.h5", ec);
-  fs::remove(dir + "/run.xdmf", ec);
-  fs::remove(dir + "/summary.json", ec);
+  fs::remove(dir + "/" + name + ".h5", ec);
+  fs::remove(dir + "/" + name + ".xdmf", ec);
+  if (name == "run") fs::remove(dir + "/summary.json", ec);
   hid_t g = H5Gcreate2(file_, "/frames", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   H5Gclose(g);
   g = H5Gcreate2(file_, "/series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -151,13 +151,13 @@ void RunOutput::finish(bool success) {
   for (std::size_t k = 0; k < series_.size(); ++k) write_1d(g, series_names_[k], series_[k].data(), series_[k].size());
   H5Gclose(g);
   attr_double(file_, "complete", success ? 1.0 : 0.0);
-  if (H5Fclose(file_) < 0) throw OutputError("HDF5: closing run.h5 failed (disk full?)");
+  if (H5Fclose(file_) < 0) throw OutputError("HDF5: closing " + name_ + ".h5 failed (disk full?)");
   file_ = -1;
   if (success) {
-    write_xdmf(dir_ + "/run.xdmf", "run.h5", frame_times_, frame_sizes_);
+    write_xdmf(dir_ + "/" + name_ + ".xdmf", name_ + ".h5", frame_times_, frame_sizes_);
     std::error_code ec;
-    fs::rename(dir_ + "/run.h5.partial", dir_ + "/run.h5", ec);
-    if (ec) throw OutputError("cannot rename run.h5.partial: " + ec.message());
+    fs::rename(dir_ + "/" + name_ + ".h5.partial", dir_ + "/" + name_ + ".h5", ec);
+    if (ec) throw OutputError("cannot rename " + name_ + ".h5.partial: " + ec.message());
   }
 }
 

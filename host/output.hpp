@@ -16,8 +16,8 @@ struct OutputError : std::runtime_error {
 
 class RunOutput {
  public:
-  // Creates dir if needed and opens dir/run.h5.partial.
-  explicit RunOutput(const std::string& dir);
+  // Creates dir if needed and opens dir/<name>.h5.partial (name: run, or scene for build-scene).
+  explicit RunOutput(const std::string& dir, const std::string& name = "run");
   ~RunOutput();
   RunOutput(const RunOutput&) = delete;
   RunOutput& operator=(const RunOutput&) = delete;
@@ -33,7 +33,7 @@ class RunOutput {
   const std::string& dir() const { return dir_; }
 
  private:
-  std::string dir_;
+  std::string dir_, name_;
   long long file_ = -1;   // hid_t
   std::vector<double> frame_times_;
   std::vector<std::size_t> frame_sizes_;

@@ -195,15 +195,16 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
 
 }  // namespace
 
-int run_main(int argc, char** argv) {
-  CLI::App app{"drydem run: simulate the scene of a TOML config; every key is also --section.key", "drydem run"};
-  Config cfg;
-  std::string out_dir = "drydem-out";
+// Parses `NAME CONFIG.toml [--out DIR] [--section.key V ...]`; returns -1 when the command
+// should go on, else its exit code (help printed, or an error reported).
+int parse_config_command(const char* name, const char* what, int argc, char** argv, Config& cfg,
+                         std::string& out_dir, std::string& resolved) {
+  CLI::App app{std::string(name) + ": " + what + "; every key is also --section.key", name};
   app.set_config("--config", "", "TOML configuration file (may be given as the first argument)", true);
   app.add_option("--out", out_dir, "output folder")->capture_default_str();
   add_config_options(app, cfg);
   const auto args = with_config_flag(argc, argv);
-  std::vector<const char*> av{"drydem run"};
+  std::vector<const char*> av{name};
   for (const auto& a : args) av.push_back(a.c_str());
   try {
     app.parse(static_cast<int>(av.size()), av.data());
@@ -213,18 +214,28 @@ int run_main(int argc, char** argv) {
   } catch (const CLI::ExtrasError&) {
     std::string extra;
     for (const auto& a : app.remaining()) extra += " " + a;
-    std::fprintf(stderr, "drydem run: error: unknown option or argument:%s (drydem run --help lists the keys)\n",
-                 extra.c_str());
+    std::fprintf(stderr, "%s: error: unknown option or argument:%s (%s --help lists the keys)\n", name, extra.c_str(),
+                 name);
     return kExitConfig;
   } catch (const CLI::ParseError& e) {
     std::string cfgname = "the config";
     for (std::size_t i = 0; i + 1 < args.size(); ++i)
       if (args[i] == "--config") cfgname = args[i + 1];
-    std::fprintf(stderr, "drydem run: error: %s\n", explain(e, cfgname).c_str());
+    std::fprintf(stderr, "%s: error: %s\n", name, explain(e, cfgname).c_str());
     return kExitConfig;
   }
   cfg.config_file = app.get_config_ptr()->as<std::string>();
-  return simulate(cfg, resolved_toml(app), out_dir);
+  resolved = resolved_toml(app);
+  return -1;
+}
+
+int run_main(int argc, char** argv) {
+  Config cfg;
+  std::string out_dir = "drydem-out", resolved;
+  const int code = parse_config_command("drydem run", "simulate the scene of a TOML config", argc, argv, cfg, out_dir,
+                                        resolved);
+  if (code >= 0) return code;
+  return simulate(cfg, resolved, out_dir);
 }
 
 }  // namespace drydem

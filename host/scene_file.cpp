@@ -5,6 +5,7 @@
 #include <sstream>
 #include <unordered_map>
 #include "scene.hpp"
+#include "start_config.hpp"
 
 namespace drydem {
 
@@ -95,6 +96,7 @@ void write_scene_csv(const std::string& path, const Scene& s) {
 }
 
 Scene make_scene(const Config& c) {
+  if (c.scene_kind == "filament") return build_filament(c);
   Scene s;
   if (c.scene_kind == "file" && !c.scene_file.empty()) {
     const Scene base = read_scene_csv(c.scene_file);

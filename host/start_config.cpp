@@ -1,0 +1,309 @@
+#include "start_config.hpp"
+#include "diagnostics.hpp"
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <unordered_map>
+
+namespace drydem {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+std::string fmt_matrix(const Eigen::Matrix3d& A) {
+  char b[256];
+  std::snprintf(b, sizeof b, "[[%.4g, %.4g, %.4g], [%.4g, %.4g, %.4g], [%.4g, %.4g, %.4g]]", A(0, 0), A(0, 1),
+                A(0, 2), A(1, 0), A(1, 1), A(1, 2), A(2, 0), A(2, 1), A(2, 2));
+  return b;
+}
+
+double min_image(double d, double L) { return d - L * std::round(d / L); }
+
+// Uniform grid of DEM particle centres, periodic in x and y, for overlap queries.
+class Occupancy {
+ public:
+  Occupancy(double lx, double ly, double lz, double cell) : lx_(lx), ly_(ly) {
+    nx_ = std::max(1, int(lx / cell));
+    ny_ = std::max(1, int(ly / cell));
+    nz_ = std::max(1, int(lz / cell) + 1);
+    cx_ = lx / nx_;
+    cy_ = ly / ny_;
+    cz_ = cell;
+    cells_.resize(std::size_t(nx_) * ny_ * nz_);
+  }
+  void add(const Eigen::Vector3d& r, double R) {
+    pts_.push_back(r);
+    rad_.push_back(R);
+    cells_[key(r)].push_back(int(pts_.size()) - 1);
+  }
+  // Largest overlap (2 R_sum - distance, > 0) of a sphere at r with radius R, 0 if none;
+  // stops early once it exceeds `stop`.
+  double overlap(const Eigen::Vector3d& r, double R, double stop = 1e300) const {
+    int ix, iy, iz;
+    coords(r, ix, iy, iz);
+    double worst = 0;
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = iz + dz;
+      if (z < 0 || z >= nz_) continue;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = ((ix + dx) % nx_ + nx_) % nx_, y = ((iy + dy) % ny_ + ny_) % ny_;
+          for (int j : cells_[(std::size_t(z) * ny_ + y) * nx_ + x]) {
+            const Eigen::Vector3d d(min_image(r.x() - pts_[j].x(), lx_), min_image(r.y() - pts_[j].y(), ly_),
+                                    r.z() - pts_[j].z());
+            const double h = R + rad_[j] - d.norm();
+            if (h > worst) {
+              worst = h;
+              if (worst > stop) return worst;
+            }
+          }
+        }
+    }
+    return worst;
+  }
+  std::size_t size() const { return pts_.size(); }
+
+ private:
+  void coords(const Eigen::Vector3d& r, int& ix, int& iy, int& iz) const {
+    const double x = r.x() - lx_ * std::floor(r.x() / lx_), y = r.y() - ly_ * std::floor(r.y() / ly_);
+    ix = std::min(nx_ - 1, int(x / cx_));
+    iy = std::min(ny_ - 1, int(y / cy_));
+    iz = std::clamp(int(r.z() / cz_), 0, nz_ - 1);
+  }
+  std::size_t key(const Eigen::Vector3d& r) const {
+    int ix, iy, iz;
+    coords(r, ix, iy, iz);
+    return (std::size_t(iz) * ny_ + iy) * nx_ + ix;
+  }
+  double lx_, ly_, cx_ = 0, cy_ = 0, cz_ = 0;
+  int nx_ = 1, ny_ = 1, nz_ = 1;
+  std::vector<std::vector<int>> cells_;
+  std::vector<Eigen::Vector3d> pts_;
+  std::vector<double> rad_;
+};
+
+}  // namespace
+
+void check_orientation_tensor(const Eigen::Matrix3d& A, const std::string& what) {
+  const double asym = (A - A.transpose()).cwiseAbs().maxCoeff();
+  if (asym > 1e-9) throw ConfigError(what + ": not symmetric " + fmt_matrix(A));
+  if (std::abs(A.trace() - 1) > 1e-9) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.6g", A.trace());
+    throw ConfigError(what + ": the trace is " + b + ", an orientation tensor has trace 1 " + fmt_matrix(A));
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(A);
+  if (es.eigenvalues().minCoeff() < -1e-9) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.6g", es.eigenvalues().minCoeff());
+    throw ConfigError(what + ": not positive semi-definite (eigenvalue " + b + ") " + fmt_matrix(A));
+  }
+}
+
+OrientationFit fit_orientations(const Eigen::Matrix3d& target, int n, std::mt19937_64& rng, double tolerance,
+                                long long max_iterations) {
+  OrientationFit f;
+  if (n <= 0) return f;
+  std::normal_distribution<double> g;
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  f.p.resize(n);
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  for (auto& p : f.p) {
+    p = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    A += p * p.transpose() / n;
+  }
+  double err = (A - target).norm(), sigma = 0.5;
+  long long it = 0, accepted = 0, window = 0;
+  for (; it < max_iterations && err > tolerance; ++it) {
+    const int k = pick(rng);
+    const Eigen::Vector3d q = (f.p[k] + sigma * Eigen::Vector3d(g(rng), g(rng), g(rng))).normalized();
+    const Eigen::Matrix3d B = A + (q * q.transpose() - f.p[k] * f.p[k].transpose()) / n;
+    const double e = (B - target).norm();
+    ++window;
+    if (e <= err) {
+      f.p[k] = q;
+      A = B;
+      err = e;
+      ++accepted;
+    }
+    if (window == 50) {   // 1/5 success rule on the mutation width
+      sigma *= accepted * 5 > window ? 1.5 : 0.7;
+      sigma = std::clamp(sigma, 1e-7, 1.0);
+      window = accepted = 0;
+      // Refresh the running tensor now and then against rounding drift.
+      A.setZero();
+      for (const auto& p : f.p) A += p * p.transpose() / n;
+      err = (A - target).norm();
+    }
+  }
+  f.achieved = A;
+  f.error = err;
+  f.iterations = it;
+  return f;
+}
+
+Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937_64& rng) {
+  const Eigen::Quaterniond align = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), p.normalized());
+  std::uniform_real_distribution<double> u(-kPi, kPi);
+  // Spin about p (body x) first, then align: p stays R(q) e_x.
+  return (align * Eigen::Quaterniond(Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitX()))).normalized();
+}
+
+std::vector<Eigen::Matrix3d> bin_targets(const Config& c) {
+  const int nb = c.bins;
+  auto entry = [&](const std::vector<double>& v, const char* key, int b, double fallback) {
+    if (v.empty()) return fallback;
+    if (int(v.size()) == 1) return v[0];
+    if (int(v.size()) != nb)
+      throw ConfigError(std::string("filament.") + key + ": give 1 or filament.bins = " + std::to_string(nb) +
+                        " values, got " + std::to_string(v.size()));
+    return v[b];
+  };
+  std::vector<Eigen::Matrix3d> out;
+  for (int b = 0; b < nb; ++b) {
+    // Default: outer bins most aligned with x, the centre least, platelets in the x-z plane.
+    const double t = nb > 1 ? std::abs(2.0 * b / (nb - 1) - 1) : 0;   // 1 at the outer bins, 0 at the centre
+    const double axx = entry(c.a_xx, "a_xx", b, 0.6 + 0.25 * t);
+    const double ayy = entry(c.a_yy, "a_yy", b, 0.05);
+    const double azz = entry(c.a_zz, "a_zz", b, 1 - axx - ayy);
+    Eigen::Matrix3d A;
+    A << axx, entry(c.a_xy, "a_xy", b, 0), entry(c.a_xz, "a_xz", b, 0), entry(c.a_xy, "a_xy", b, 0), ayy,
+        entry(c.a_yz, "a_yz", b, 0), entry(c.a_xz, "a_xz", b, 0), entry(c.a_yz, "a_yz", b, 0), azz;
+    check_orientation_tensor(A, "filament.a_* of bin " + std::to_string(b + 1));
+    out.push_back(A);
+  }
+  return out;
+}
+
+Scene build_filament(const Config& c, FilamentReport* rep) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double lx = c.lx, ly = c.ly, lz = c.lz, R = c.platelet_radius, Rs = c.sphere_radius;
+  const std::vector<Eigen::Matrix3d> targets = bin_targets(c);
+  Scene s;
+  const Shape sh = c.shape_file.empty() ? make_platelet(c.aspect_ratio, c.layers, R, c.density)
+                                        : read_shape_csv(c.shape_file, c.density);
+  const double vpl = sh.mass / c.density;   // the solid disc's volume (or the spheres' for a CSV shape)
+  double reach = 0;
+  for (std::size_t k = 0; k < sh.size(); ++k)
+    reach = std::max(reach, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]) + sh.radius[k]);
+  if (c.phi_platelets > 0 && (2 * reach > std::min(lx, ly) || 2 * reach > lz)) {
+    char m[256];
+    std::snprintf(m, sizeof m, "filament: a platelet spans %.4g m, more than the box (%.4g x %.4g x %.4g m)", 2 * reach,
+                  lx, ly, lz);
+    throw ConfigError(m);
+  }
+  const double V = lx * ly * lz, hb = lz / c.bins;
+  std::mt19937_64 rng(c.seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  Occupancy occ(lx, ly, lz, 2 * std::max(R, Rs));
+  FilamentReport r;
+  r.lx = lx; r.ly = ly; r.lz = lz;
+  r.phi_platelets_target = c.phi_platelets;
+  r.phi_spheres_target = c.phi_spheres;
+  r.platelet_volume = vpl;
+  if (c.phi_platelets > 0) s.shapes.push_back(sh);
+  // Platelets, bin by bin: fitted orientations, random positions with the centre in the bin,
+  // no overlap with earlier platelets or the plate, inside the RVE's height.
+  const long long total_pl = std::llround(c.phi_platelets * V / vpl);
+  // Outer bins first: the plate and the top leave them the least room.
+  std::vector<int> order;
+  for (int lo = 0, hi = c.bins - 1; lo <= hi; ++lo, --hi) {
+    order.push_back(lo);
+    if (hi != lo) order.push_back(hi);
+  }
+  r.bins.resize(c.bins);
+  for (int b : order) {
+    BinReport br;
+    br.target = targets[b];
+    const long long lo = total_pl * b / c.bins, hi = total_pl * (b + 1) / c.bins;
+    br.platelets = int(hi - lo);
+    const OrientationFit fit = fit_orientations(targets[b], br.platelets, rng);
+    br.fit_error = fit.error;
+    br.achieved = fit.achieved;
+    std::vector<Eigen::Vector3d> placed;
+    for (int k = 0; k < br.platelets; ++k) {
+      std::vector<Eigen::Vector3d> cons(sh.size());
+      bool ok = false;
+      for (int attempt = 0; attempt < c.max_attempts && !ok; ++attempt) {
+        // A new spin about p at every try: it leaves <p p> alone and lets a platelet turn
+        // flat where the plate or the top is near.
+        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng);
+        const Eigen::Matrix3d Rm = q.toRotationMatrix();
+        const Eigen::Vector3d com(lx * u(rng), ly * u(rng), hb * (b + u(rng)));
+        ok = true;
+        for (std::size_t i = 0; i < sh.size() && ok; ++i) {
+          cons[i] = com + Rm * Eigen::Vector3d(sh.ox[i], sh.oy[i], sh.oz[i]);
+          if (cons[i].z() < sh.radius[i] || cons[i].z() > lz - sh.radius[i]) ok = false;
+          else if (occ.overlap(cons[i], sh.radius[i], 0) > 0) ok = false;
+        }
+        if (ok) {
+          BodyInit bi;
+          bi.x = com.x(); bi.y = com.y(); bi.z = com.z();
+          bi.q[0] = q.w(); bi.q[1] = q.x(); bi.q[2] = q.y(); bi.q[3] = q.z();
+          s.bodies.push_back(bi);
+          for (std::size_t i = 0; i < sh.size(); ++i) occ.add(cons[i], sh.radius[i]);
+          placed.push_back(fit.p[k]);
+        }
+      }
+      if (!ok) {
+        char m[320];
+        std::snprintf(m, sizeof m,
+                      "filament.phi_platelets: platelet %d of bin %d does not fit without overlap after %d random "
+                      "tries (%zu platelets placed, phi_Pl = %.3g reached of %.3g); this needs densification, which "
+                      "this version does not do: lower phi_platelets or raise filament.max_attempts",
+                      k + 1, b + 1, c.max_attempts, s.bodies.size(), s.bodies.size() * vpl / V, c.phi_platelets);
+        throw ConfigError(m);
+      }
+    }
+    br.placed_error = (orientation_tensor(placed) - targets[b]).norm();
+    r.bins[b] = br;
+  }
+  // Spheres on the sites of an FCC lattice (nearest distance 2 Rs (1 + 1e-3), periodic in x
+  // and y) that are clear of the platelets, a random choice of as many as phi_Sp asks.
+  const double d = 2 * Rs * 1.001, a = d * std::sqrt(2.0);
+  const int nx = std::max(1, int(lx / a)), ny = std::max(1, int(ly / a));
+  const double ax = lx / nx, ay = ly / ny;
+  std::vector<Eigen::Vector3d> sites;
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int k = 0; Rs + k * a <= lz - Rs; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        for (const auto& bs : basis) {
+          const Eigen::Vector3d pnt((i + bs[0] + 0.25) * ax, (j + bs[1] + 0.25) * ay, Rs + (k + bs[2]) * a);
+          if (pnt.z() > lz - Rs) continue;
+          if (occ.overlap(pnt, Rs * 1.0005, 0) > 0) continue;
+          sites.push_back(pnt);
+        }
+  const long long want = std::llround(c.phi_spheres * V / (4.0 / 3.0 * kPi * Rs * Rs * Rs));
+  if (want > static_cast<long long>(sites.size())) {
+    char m[320];
+    std::snprintf(m, sizeof m,
+                  "filament.phi_spheres: %lld spheres asked, but only %zu lattice sites are clear of the platelets "
+                  "(phi_Sp <= %.3g here); this needs densification, which this version does not do",
+                  want, sites.size(), sites.size() * (4.0 / 3.0 * kPi * Rs * Rs * Rs) / V);
+    throw ConfigError(m);
+  }
+  std::shuffle(sites.begin(), sites.end(), rng);
+  sites.resize(static_cast<std::size_t>(want));
+  std::sort(sites.begin(), sites.end(), [](const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+    return p.z() < q.z() || (p.z() == q.z() && (p.y() < q.y() || (p.y() == q.y() && p.x() < q.x())));
+  });
+  for (const auto& p : sites) {
+    const double v[10] = {p.x(), p.y(), p.z(), 0, 0, 0, 0, 0, 0, Rs};
+    s.push(static_cast<std::int64_t>(s.size()), -1, v);
+  }
+  r.platelets = int(s.bodies.size());
+  r.spheres = static_cast<long long>(s.size());
+  r.platelet_particles = static_cast<long long>(s.bodies.size() * sh.size());
+  r.dem_particles = r.spheres + r.platelet_particles;
+  r.phi_platelets = r.platelets * vpl / V;
+  r.phi_spheres = r.spheres * (4.0 / 3.0 * kPi * Rs * Rs * Rs) / V;
+  r.worst_overlap_ratio = 0;   // by construction: platelets rejected on overlap, sites clear
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (rep) *rep = r;
+  return s;
+}
+
+}  // namespace drydem

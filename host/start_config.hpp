@@ -1,0 +1,59 @@
+// drydem host: the start configuration of a filament RVE (MODEL.md section 6): per-bin
+// platelet orientations from an evolutionary fit to target orientation tensors, platelets
+// placed first without overlap, spheres filling the space left.
+#pragma once
+#include <Eigen/Dense>
+#include <random>
+#include <string>
+#include <vector>
+#include "scene.hpp"
+
+namespace drydem {
+
+// Throws ConfigError naming `what` unless A is a valid orientation tensor: symmetric,
+// trace 1, positive semi-definite (tolerance 1e-9).
+void check_orientation_tensor(const Eigen::Matrix3d& A, const std::string& what);
+
+struct OrientationFit {
+  std::vector<Eigen::Vector3d> p;   // unit orientation vectors
+  Eigen::Matrix3d achieved = Eigen::Matrix3d::Zero();
+  double error = 0;                 // Frobenius norm of achieved - target
+  long long iterations = 0;
+};
+
+// A (1+1) evolution strategy on n unit vectors: mutate one vector at a time, keep the
+// mutation when the Frobenius error of <p p> against the target does not grow, adapt the
+// mutation width by the 1/5 success rule. Stops below `tolerance`. Any valid target is
+// reachable exactly with n >= 3 (Schur-Horn); fewer vectors fit what they can.
+OrientationFit fit_orientations(const Eigen::Matrix3d& target, int n, std::mt19937_64& rng,
+                                double tolerance = 1e-4, long long max_iterations = 2000000);
+
+// A quaternion (w, x, y, z) that turns body x onto p, with a random spin about p.
+Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937_64& rng);
+
+struct BinReport {
+  int platelets = 0;
+  Eigen::Matrix3d target = Eigen::Matrix3d::Zero(), achieved = Eigen::Matrix3d::Zero();
+  double fit_error = 0, placed_error = 0;   // of the fit, and of the platelets as placed
+};
+
+struct FilamentReport {
+  double lx = 0, ly = 0, lz = 0;
+  int platelets = 0;
+  long long spheres = 0, dem_particles = 0, platelet_particles = 0;
+  double phi_platelets_target = 0, phi_spheres_target = 0, phi_platelets = 0, phi_spheres = 0;
+  double platelet_volume = 0;   // of one platelet, m^3 (the solid disc)
+  double worst_overlap_ratio = 0;   // largest overlap / R over all pairs and the plate
+  double seconds = 0;
+  std::vector<BinReport> bins;
+};
+
+// Builds the scene of a `scene.kind = "filament"` configuration. Throws ConfigError for an
+// impossible request (a box smaller than a platelet, a filling fraction that random
+// insertion cannot reach).
+Scene build_filament(const Config& cfg, FilamentReport* report = nullptr);
+
+// The per-bin targets of a configuration (validated).
+std::vector<Eigen::Matrix3d> bin_targets(const Config& cfg);
+
+}  // namespace drydem

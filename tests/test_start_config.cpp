@@ -1,0 +1,198 @@
+// Start configuration: orientation tensors from the evolutionary fit, overlap-free
+// placement and the filling fractions of the paper's composition grid.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include "diagnostics.hpp"
+#include "start_config.hpp"
+#include "test_util.hpp"
+
+using namespace drydem;
+
+namespace {
+
+Config filament(double phi_pl, double phi_sp, double lz = 30e-6, unsigned seed = 1) {
+  Config c;
+  c.scene_kind = "filament";
+  c.lz = lz;
+  c.phi_platelets = phi_pl;
+  c.phi_spheres = phi_sp;
+  c.seed = seed;
+  c.progress = false;
+  return c;
+}
+
+void expect_error(const Eigen::Matrix3d& A, const std::string& words) {
+  try {
+    check_orientation_tensor(A, "bin 3");
+    ADD_FAILURE() << "accepted an invalid tensor";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bin 3"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(OrientationFit, RefusesTensorsThatAreNotOrientationTensors) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity() / 3;
+  A(0, 1) = 0.1;
+  expect_error(A, "not symmetric");
+  expect_error(Eigen::Matrix3d::Identity() / 2, "trace");
+  Eigen::Matrix3d B = Eigen::Matrix3d::Zero();
+  B(0, 0) = 1.2;
+  B(1, 1) = -0.2;
+  expect_error(B, "semi-definite");
+  EXPECT_NO_THROW(check_orientation_tensor(Eigen::Matrix3d::Identity() / 3, "iso"));
+  // Through the configuration: a bin with a_xx + a_yy + a_zz != 1 is refused.
+  Config c = filament(0.1, 0.1);
+  c.a_xx = {0.5};
+  c.a_yy = {0.3};
+  c.a_zz = {0.3};
+  EXPECT_THROW(bin_targets(c), ConfigError);
+}
+
+TEST(OrientationFit, ReachesFrobenius1e3ForRandomValidTargets) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 30; ++trial) {
+    Eigen::Matrix3d M;
+    for (int k = 0; k < 9; ++k) M(k / 3, k % 3) = g(rng);
+    Eigen::Matrix3d A = M * M.transpose();
+    A /= A.trace();
+    for (int n : {3, 12, 200}) {
+      const OrientationFit f = fit_orientations(A, n, rng);
+      EXPECT_LE(f.error, 1e-3) << "n " << n << " trial " << trial;
+      EXPECT_NEAR((orientation_tensor(f.p) - A).norm(), f.error, 1e-9);   // the reported error is the real one
+      for (const auto& p : f.p) EXPECT_NEAR(p.norm(), 1.0, 1e-12);
+    }
+  }
+}
+
+TEST(OrientationFit, IsotropicAndFullyAlignedTargets) {
+  std::mt19937_64 rng(5);
+  const OrientationFit iso = fit_orientations(Eigen::Matrix3d::Identity() / 3, 50, rng);
+  EXPECT_LE((iso.achieved - Eigen::Matrix3d::Identity() / 3).norm(), 1e-3);
+  Eigen::Matrix3d X = Eigen::Matrix3d::Zero();
+  X(0, 0) = 1;
+  const OrientationFit al = fit_orientations(X, 50, rng);
+  EXPECT_NEAR(al.achieved(0, 0), 1.0, 1e-3);
+  // The quaternion puts body x on p, whatever the spin.
+  for (int k = 0; k < 20; ++k) {
+    const Eigen::Quaterniond q = orientation_quaternion(iso.p[k], rng);
+    EXPECT_LT((orientation_vector(q.w(), q.x(), q.y(), q.z()) - iso.p[k]).norm(), 1e-12);
+  }
+}
+
+TEST(Filament, FillingFractionsAndTensorsOnThePapersGrid) {
+  // phi_Pl 0 to 0.2 (random insertion of platelets; 0.3 needs densification, below),
+  // phi_Sp 0 to 0.4, total at most 0.6, in an 18 x 25 x 30 um RVE.
+  for (double pl : {0.0, 0.1, 0.2})
+    for (double sp : {0.0, 0.1, 0.2, 0.3, 0.4}) {
+      if (pl + sp > 0.6 + 1e-9) continue;
+      const Config c = filament(pl, sp);
+      FilamentReport r;
+      const Scene s = build_filament(c, &r);
+      EXPECT_NEAR(r.phi_platelets, pl, 0.01) << pl << "/" << sp;
+      EXPECT_NEAR(r.phi_spheres, sp, 0.01) << pl << "/" << sp;
+      for (const auto& b : r.bins)
+        if (b.platelets >= 3) EXPECT_LE(b.placed_error, 1e-3) << "bin tensor " << pl << "/" << sp;
+      // No overlap anywhere: the engine's own contact search finds none.
+      if (s.size() + s.bodies.size() > 0 && pl + sp > 0) {
+        Engine e(c, s);
+        EXPECT_EQ(e.last_pair().max_overlap_ratio, 0.0) << pl << "/" << sp;
+        EXPECT_EQ(e.last_pair().contacts, 0) << pl << "/" << sp;
+      }
+    }
+}
+
+TEST(Filament, PlateletCentresLieInTheirBinsWithTheBinsTensor) {
+  const Config c = filament(0.2, 0.1);
+  FilamentReport r;
+  const Scene s = build_filament(c, &r);
+  const auto targets = bin_targets(c);
+  std::vector<std::vector<Eigen::Vector3d>> per(c.bins);
+  for (const auto& b : s.bodies) {
+    const int bin = std::min(c.bins - 1, int(b.z / (c.lz / c.bins)));
+    per[bin].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
+  }
+  for (int b = 0; b < c.bins; ++b) {
+    EXPECT_EQ(int(per[b].size()), r.bins[b].platelets) << "bin " << b + 1;
+    EXPECT_LE((orientation_tensor(per[b]) - targets[b]).norm(), 1e-3) << "bin " << b + 1;
+  }
+  // The default targets: outer bins most aligned with x, the centre least.
+  EXPECT_GT(targets[0](0, 0), targets[3](0, 0));
+  EXPECT_EQ(targets[0](0, 0), targets[6](0, 0));
+}
+
+TEST(Filament, SameSeedSameSceneOtherSeedOtherScene) {
+  const Scene a = build_filament(filament(0.1, 0.2, 30e-6, 7));
+  const Scene b = build_filament(filament(0.1, 0.2, 30e-6, 7));
+  const Scene d = build_filament(filament(0.1, 0.2, 30e-6, 8));
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(a.bodies.size(), b.bodies.size());
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.z, b.z);
+  for (std::size_t k = 0; k < a.bodies.size(); ++k) {
+    EXPECT_EQ(a.bodies[k].x, b.bodies[k].x);
+    EXPECT_EQ(a.bodies[k].q[1], b.bodies[k].q[1]);
+  }
+  EXPECT_NE(a.bodies[0].x, d.bodies[0].x);
+}
+
+TEST(Filament, ImpossibleRequestsFailEarlyWithAReason) {
+  Config small = filament(0.1, 0.1);
+  small.lx = 4e-6;   // narrower than a 6 um platelet
+  try {
+    build_filament(small);
+    ADD_FAILURE() << "built a platelet wider than the box";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than the box"), std::string::npos) << e.what();
+  }
+  Config dense = filament(0.5, 0.3);
+  EXPECT_THROW(validate(dense), ConfigError);   // beyond what the shapes can pack
+  // phi_Pl = 0.3 jams random insertion: a clear message instead of a silent shortfall.
+  try {
+    build_filament(filament(0.3, 0.0));
+    ADD_FAILURE() << "phi_Pl = 0.3 should need densification";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("densification"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Filament, BuildSceneWritesAReportAndFilesThatRunAgain) {
+  namespace fs = std::filesystem;
+  const fs::path d = fs::temp_directory_path() / ("drydem-test-bs-" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  std::ofstream(d / "c.toml") << "[scene]\nkind = \"filament\"\n[filament]\nlz = 15e-6\nphi_platelets = 0.1\n"
+                                 "phi_spheres = 0.2\n[run]\nmax_steps = 3\nmax_time = 1\nprogress = false\n";
+  auto sh = [](const std::string& cmd) {
+    const int st = std::system((cmd + " > /dev/null 2>&1").c_str());
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  };
+  const std::string bin = DRYDEM_BINARY;
+  ASSERT_EQ(sh(bin + " build-scene " + (d / "c.toml").string() + " --out " + (d / "scene").string()), 0);
+  for (const char* f : {"scene.h5", "scene.xdmf", "spheres.csv", "bodies.csv", "report.json", "config.toml"})
+    EXPECT_TRUE(fs::exists(d / "scene" / f)) << f;
+  const auto j = nlohmann::json::parse(std::ifstream(d / "scene" / "report.json"));
+  EXPECT_NEAR(j["phi_platelets"]["achieved"].get<double>(), 0.1, 0.01);
+  EXPECT_NEAR(j["phi_spheres"]["achieved"].get<double>(), 0.2, 0.01);
+  EXPECT_EQ(j["worst_overlap_ratio"].get<double>(), 0.0);
+  EXPECT_EQ(j["bins"].size(), 7u);
+  // The written scene runs as a file scene with the same particles.
+  ASSERT_EQ(sh(bin + " run " + (d / "c.toml").string() + " --scene.kind file --scene.file " +
+               (d / "scene" / "spheres.csv").string() + " --scene.bodies_file " + (d / "scene" / "bodies.csv").string() +
+               " --out " + (d / "run").string()),
+            0);
+  const auto r = nlohmann::json::parse(std::ifstream(d / "run" / "summary.json"));
+  EXPECT_EQ(r["particles"].get<long long>(), j["dem_particles"].get<long long>());
+  EXPECT_EQ(r["bodies"].get<int>(), j["platelets"].get<int>());
+  // And `drydem run` builds a filament scene itself.
+  ASSERT_EQ(sh(bin + " run " + (d / "c.toml").string() + " --out " + (d / "run2").string()), 0);
+  const auto r2 = nlohmann::json::parse(std::ifstream(d / "run2" / "summary.json"));
+  EXPECT_EQ(r2["particles"].get<long long>(), j["dem_particles"].get<long long>());
+}

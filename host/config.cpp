@@ -192,7 +192,6 @@ std::string resolved_toml(const CLI::App& app) {
     const auto dot = name.find('.');
     if (dot == std::string::npos) continue;
     const std::string sec = name.substr(0, dot), key = name.substr(dot + 1);
-    if (!body.count(sec)) order.push_back(sec);
     const std::string type = o->get_type_name();
     if (o->get_expected_max() > 1) {   // a list: every value, or nothing when unset
       if (o->results().empty()) continue;

@@ -55,6 +55,7 @@ check(resolved["scene"]["kind"] == "lattice", "config.toml scene.kind")
 check(resolved["scene"]["lattice_nx"] == 4, "config.toml scene.lattice_nx")
 check(resolved["wall"]["enabled"] is True, "config.toml wall.enabled must be a TOML boolean")
 check(abs(resolved["box"]["lx"] - 2.4e-6) < 1e-18, "config.toml box.lx")
+check("a_xx" not in resolved["filament"], "config.toml: an unset list key must be left out")
 
 s = json.load(open(os.path.join(out, "summary.json")))
 for key in ["drydem_version", "backend", "precision", "threads", "status", "particles", "steps",

@@ -14,6 +14,14 @@ constexpr double kPiD = 3.14159265358979323846;
 // Front positions that mean "everything wet" / "everything dry" in either precision.
 constexpr double kFar = 1e30;
 constexpr Index kScanBlocks = 256;
+
+// The step's reductions over spheres and bodies together.
+void merge(KickOut& a, const KickOut& b) {
+  a.a_max = std::max(a.a_max, b.a_max);
+  a.v_max = std::max(a.v_max, b.v_max);
+  a.kinetic += b.kinetic;
+  a.nonfinite += b.nonfinite;
+}
 }  // namespace
 
 const char* dt_bound_name(DtBound b) {
@@ -133,11 +141,7 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
   s0.dt = 0;   // a kick of zero length changes nothing and measures a_max, v_max, energy
   kick_ = kick(feat_, store_.view(), s0);
   if (feat_.bodies) {
-    const KickOut kb = body_kick(feat_, bodies_.view(), s0);
-    kick_.a_max = std::max(kick_.a_max, kb.a_max);
-    kick_.v_max = std::max(kick_.v_max, kb.v_max);
-    kick_.kinetic += kb.kinetic;
-    kick_.nonfinite += kb.nonfinite;
+    merge(kick_, body_kick(feat_, bodies_.view(), s0));
   }
   if (kick_.nonfinite > 0) throw ConfigError("scene: the start configuration has non-finite positions, velocities or forces");
   choose_dt();
@@ -341,11 +345,7 @@ void Engine::step() {
   if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s1);
   kick_ = kick(feat_, store_.view(), s1);
   if (feat_.bodies) {
-    const KickOut kb = body_kick(feat_, bodies_.view(), s1);
-    kick_.a_max = std::max(kick_.a_max, kb.a_max);
-    kick_.v_max = std::max(kick_.v_max, kb.v_max);
-    kick_.kinetic += kb.kinetic;
-    kick_.nonfinite += kb.nonfinite;
+    merge(kick_, body_kick(feat_, bodies_.view(), s1));
   }
   ++steps_;
   ++bound_counts_[static_cast<int>(last_bound_)];

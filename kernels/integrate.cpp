@@ -5,6 +5,7 @@
 #include "drag.hpp"
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
+#include "periodic.hpp"
 
 namespace drydem {
 namespace {
@@ -37,18 +38,7 @@ inline bool state_finite(const ParticleView& p, Index i, Real a2, Real v2, Real 
          std::isfinite(w2);
 }
 
-inline Real wrap(Real x, Real L) {
-  x -= L * std::floor(x / L);
-  return x >= L ? x - L : x;   // floor rounding can leave x == L
-}
 
-// Minimum image for coordinates wrapped into [0, L): one compare instead of a rounding
-// division, and exactly antisymmetric in d.
-inline Real min_image(Real d, Real L, bool periodic) {
-  if (!periodic) return d;
-  const Real half = Real(0.5) * L;
-  return d > half ? d - L : (d < -half ? d + L : d);
-}
 
 }  // namespace
 
@@ -66,10 +56,7 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
     if (box.periodic_y) y = wrap(y, box.ly);
     p.x[i] = x; p.y[i] = y;
     p.z[i] += dt * p.vz[i];
-    const Real dx = min_image(p.x[i] - p.x0[i], box.lx, box.periodic_x);
-    const Real dy = min_image(p.y[i] - p.y0[i], box.ly, box.periodic_y);
-    const Real dz = p.z[i] - p.z0[i];
-    const Real d2 = dx * dx + dy * dy + dz * dz;
+    const Real d2 = displacement2(p, i, box);
     disp2 = d2 > disp2 ? d2 : disp2;
   }
   return disp2;

@@ -4,19 +4,13 @@
 #include "drydem/offload.hpp"
 #include "drydem/vec3.hpp"
 #include "kernels.hpp"
+#include "periodic.hpp"
 
 namespace drydem {
 namespace {
 
 inline Index clampi(Index v, Index lo, Index hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
-// Minimum image for coordinates wrapped into [0, L): one compare instead of a rounding
-// division, and exactly antisymmetric in d.
-inline Real min_image(Real d, Real L, bool periodic) {
-  if (!periodic) return d;
-  const Real half = Real(0.5) * L;
-  return d > half ? d - L : (d < -half ? d + L : d);
-}
 
 // Periodic dimension with n cells: the distinct neighbour offsets are {-1, 0, 1} for n >= 3,
 // {0, 1} for n == 2 (-1 and +1 are the same cell) and {0} for n == 1.

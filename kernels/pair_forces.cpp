@@ -16,17 +16,11 @@
 #include "drydem/offload.hpp"
 #include "drydem/vec3.hpp"
 #include "kernels.hpp"
+#include "periodic.hpp"
 
 namespace drydem {
 namespace {
 
-// Minimum image for coordinates wrapped into [0, L): one compare instead of a rounding
-// division, and exactly antisymmetric in d.
-inline Real min_image(Real d, Real L, bool periodic) {
-  if (!periodic) return d;
-  const Real half = Real(0.5) * L;
-  return d > half ? d - L : (d < -half ? d + L : d);
-}
 
 struct PairTerm {
   Vec3 f{0, 0, 0};    // force on i (j gets -f)

@@ -7,6 +7,7 @@
 #include "drag.hpp"
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
+#include "periodic.hpp"
 #include "quaternion.hpp"
 
 namespace drydem {
@@ -20,16 +21,6 @@ DRYDEM_INLINE Vec3 omega_body(const BodyView& b, Index k, const Quat& q, Vec3 L)
   return Vec3{lb.x / b.ix[k], lb.y / b.iy[k], lb.z / b.iz[k]};
 }
 
-DRYDEM_INLINE Real wrap(Real x, Real L) {
-  x -= L * std::floor(x / L);
-  return x >= L ? x - L : x;
-}
-
-DRYDEM_INLINE Real min_image(Real d, Real L, bool periodic) {
-  if (!periodic) return d;
-  const Real half = Real(0.5) * L;
-  return d > half ? d - L : (d < -half ? d + L : d);
-}
 
 DRYDEM_INLINE void body_half_kick(const BodyView& b, Index k, const StepParams& s, bool gravity, bool rolling, Real h) {
   const Real im = b.inv_mass[k];
@@ -152,10 +143,7 @@ Real place_constituents(ParticleView p, BodyView b, Box box) {
     const Vec3 v = Vec3{b.vx[k], b.vy[k], b.vz[k]} + cross(w, d);
     p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
     p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
-    const Real dx = min_image(p.x[i] - p.x0[i], box.lx, box.periodic_x);
-    const Real dy = min_image(p.y[i] - p.y0[i], box.ly, box.periodic_y);
-    const Real dz = p.z[i] - p.z0[i];
-    const Real d2 = dx * dx + dy * dy + dz * dz;
+    const Real d2 = displacement2(p, i, box);
     disp2 = d2 > disp2 ? d2 : disp2;
   }
   return disp2;

@@ -136,6 +136,20 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
   return out;
 }
 
+// The peer scene's settings, cut to its lowest 2 um.
+Config peer_cut(const char* list) {
+  Config c;
+  c.neighbor_list = list;
+  c.scene_file = DRYDEM_PEER_DATA;
+  c.max_z = 2e-6;
+  c.gz = -1e7;
+  c.drag = false;
+  c.bridge_enabled = false;
+  c.dt_fixed = 5e-9;
+  c.progress = false;
+  return c;
+}
+
 std::vector<std::int64_t> id_order(Engine& e) {
   auto& st = e.store();
   st.id.pull();
@@ -148,15 +162,7 @@ class ContactHistory : public ::testing::TestWithParam<const char*> {};
 INSTANTIATE_TEST_SUITE_P(Lists, ContactHistory, ::testing::Values("full", "auto"));
 
 TEST_P(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
-  Config c;   // the peer scene's settings, cut to its lowest 2 um
-  c.neighbor_list = GetParam();
-  c.scene_file = DRYDEM_PEER_DATA;
-  c.max_z = 2e-6;
-  c.gz = -1e7;
-  c.drag = false;
-  c.bridge_enabled = false;
-  c.dt_fixed = 5e-9;
-  c.progress = false;
+  Config c = peer_cut(GetParam());
   Engine e(c, make_scene(c));
   for (int i = 0; i < 100; ++i) e.step();
   const auto before = springs(e);
@@ -175,15 +181,7 @@ TEST_P(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
 TEST_P(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
   // Same as above, but the particles are first displaced so that many change cell: the
   // reorder then permutes the store, and each spring must follow its pair.
-  Config c;
-  c.neighbor_list = GetParam();
-  c.scene_file = DRYDEM_PEER_DATA;
-  c.max_z = 2e-6;
-  c.gz = -1e7;
-  c.drag = false;
-  c.bridge_enabled = false;
-  c.dt_fixed = 5e-9;
-  c.progress = false;
+  Config c = peer_cut(GetParam());
   Engine e(c, make_scene(c));
   for (int i = 0; i < 100; ++i) e.step();
   const auto before = springs(e);

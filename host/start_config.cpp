@@ -220,6 +220,13 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
     const long long lo = total_pl * b / c.bins, hi = total_pl * (b + 1) / c.bins;
     br.platelets = int(hi - lo);
     const OrientationFit fit = fit_orientations(targets[b], br.platelets, rng);
+    // Any valid target is reachable with three or more platelets: not reaching 1e-3 is a failure.
+    if (br.platelets >= 3 && fit.error > 1e-3) {
+      char m[200];
+      std::snprintf(m, sizeof m, "filament: the orientation fit of bin %d stopped at a Frobenius error of %.3g (> 1e-3)",
+                    b + 1, fit.error);
+      throw ConfigError(m);
+    }
     br.fit_error = fit.error;
     br.achieved = fit.achieved;
     std::vector<Eigen::Vector3d> placed;
@@ -300,7 +307,6 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
   r.dem_particles = r.spheres + r.platelet_particles;
   r.phi_platelets = r.platelets * vpl / V;
   r.phi_spheres = r.spheres * (4.0 / 3.0 * kPi * Rs * Rs * Rs) / V;
-  r.worst_overlap_ratio = 0;   // by construction: platelets rejected on overlap, sites clear
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (rep) *rep = r;
   return s;

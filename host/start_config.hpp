@@ -43,7 +43,6 @@ struct FilamentReport {
   long long spheres = 0, dem_particles = 0, platelet_particles = 0;
   double phi_platelets_target = 0, phi_spheres_target = 0, phi_platelets = 0, phi_spheres = 0;
   double platelet_volume = 0;   // of one platelet, m^3 (the solid disc)
-  double worst_overlap_ratio = 0;   // largest overlap / R over all pairs and the plate
   double seconds = 0;
   std::vector<BinReport> bins;
 };

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include "scene.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 
@@ -19,7 +20,7 @@ struct Result {
 };
 
 Result run_cli(const std::string& args) {
-  const std::string cmd = std::string(DRYDEM_BINARY) + " " + args + " 2>&1";
+  const std::string cmd = drydem::test::binary_path() + " " + args + " 2>&1";
   Result r;
   FILE* p = popen(cmd.c_str(), "r");
   char buf[4096];

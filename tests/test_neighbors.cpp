@@ -140,7 +140,7 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
 Config peer_cut(const char* list) {
   Config c;
   c.neighbor_list = list;
-  c.scene_file = DRYDEM_PEER_DATA;
+  c.scene_file = peer_data_path();
   c.max_z = 2e-6;
   c.gz = -1e7;
   c.drag = false;

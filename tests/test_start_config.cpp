@@ -174,7 +174,7 @@ TEST(Filament, BuildSceneWritesAReportAndFilesThatRunAgain) {
     const int st = std::system((cmd + " > /dev/null 2>&1").c_str());
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   };
-  const std::string bin = DRYDEM_BINARY;
+  const std::string bin = drydem::test::binary_path();
   ASSERT_EQ(sh(bin + " build-scene " + (d / "c.toml").string() + " --out " + (d / "scene").string()), 0);
   for (const char* f : {"scene.h5", "scene.xdmf", "spheres.csv", "bodies.csv", "report.json", "config.toml"})
     EXPECT_TRUE(fs::exists(d / "scene" / f)) << f;

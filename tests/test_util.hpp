@@ -1,12 +1,25 @@
 // Helpers shared by the tests: a configuration with every term off, scenes built in code.
 #pragma once
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <random>
 #include "config.hpp"
 #include "engine.hpp"
 #include "scene.hpp"
 
 namespace drydem::test {
+
+// Paths baked in at build time; the environment overrides them where the tests run on
+// another machine (scripts/device-check).
+inline std::string binary_path() {
+  const char* e = std::getenv("DRYDEM_BINARY");
+  return e && *e ? e : DRYDEM_BINARY;
+}
+inline std::string peer_data_path() {
+  const char* e = std::getenv("DRYDEM_PEER_DATA");
+  return e && *e ? e : DRYDEM_PEER_DATA;
+}
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kR = 0.25e-6;      // the paper's DEM radius, m

@@ -58,6 +58,8 @@ const std::vector<Workload>& workloads() {
       {"dense-1e4", 1, 1, 10000, 500},
       {"dense-1e5", 5, 1, 0, 500},
       {"dense-1e6", 7, 7, 0, 100},
+      {"dense-4e6", 10, 20, 0, 50},    // 3.94e6: the largest the device check runs
+      {"dense-1e7", 20, 25, 0, 20},    // 9.86e6: GPU memory, ~20 GB
       {"platelets", 1, 1, 0, 500, 1},
       {"platelets-as-spheres", 1, 1, 0, 500, 2},
   };

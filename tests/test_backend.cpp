@@ -2,12 +2,23 @@
 // CI), so a kernel's result reaches the host only through an explicit pull.
 #include <gtest/gtest.h>
 #include <numeric>
+#include "commands.hpp"
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
 #include "test_util.hpp"
 
 using namespace drydem;
 using namespace drydem::test;
+
+namespace {
+// An offload build on a machine without its device runs the kernels on the host.
+bool separate_device_memory() { return kOffload && offload_device_count() > 0; }
+}  // namespace
+
+TEST(Backends, TheEmulatedDeviceIsPresentInX86Builds) {
+  // Otherwise the X86 build would fall back to the host and check nothing about mapping.
+  if (std::string(DRYDEM_BACKEND_NAME) == "X86") EXPECT_GT(offload_device_count(), 0);
+}
 
 TEST(Backends, KernelResultsReachTheHostOnlyThroughAPull) {
   const Index n = 1000;
@@ -20,7 +31,7 @@ TEST(Backends, KernelResultsReachTheHostOnlyThroughAPull) {
   src.push();
   perm.push();
   gather_real(src.device(), dst.device(), perm.device(), n);
-  if (kOffload) {
+  if (separate_device_memory()) {
     // The host copy is untouched until it is pulled: a kernel that wrote through a host
     // pointer, or a missing map, would show here.
     EXPECT_EQ(dst[0], Real(-1));
@@ -41,7 +52,7 @@ TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
   Engine e(c, s);
   for (int i = 0; i < 10; ++i) e.step();
   // Free fall under velocity Verlet is exact: z = z0 - g t^2 / 2.
-  if (kOffload) EXPECT_EQ(double(e.store().z[0]), 5e-6);   // host copy stale until pulled
+  if (separate_device_memory()) EXPECT_EQ(double(e.store().z[0]), 5e-6);   // host copy stale until pulled
   const Snapshot q = e.snapshot();
   const double t = 1e-5;
   EXPECT_NEAR(q.z[0], 5e-6 - 0.5 * 9.81 * t * t, sizeof(Real) == 8 ? 1e-15 : 2e-12);

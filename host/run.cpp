@@ -218,9 +218,14 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
                  name);
     return kExitConfig;
   } catch (const CLI::ParseError& e) {
-    std::string cfgname = "the config";
+    std::string cfgname;
     for (std::size_t i = 0; i + 1 < args.size(); ++i)
       if (args[i] == "--config") cfgname = args[i + 1];
+    if (cfgname.empty()) {
+      std::fprintf(stderr, "%s: error: a configuration file is needed: %s CONFIG.toml [--out DIR] [--section.key V ...]\n",
+                   name, name);
+      return kExitConfig;
+    }
     std::fprintf(stderr, "%s: error: %s\n", name, explain(e, cfgname).c_str());
     return kExitConfig;
   }

@@ -56,11 +56,19 @@ NeighborView NeighborList::view() const {
   return v;
 }
 
-Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
+Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
+  if (sc.lx > 0) cfg_.lx = sc.lx;   // a tiled scene fills a larger box
+  if (sc.ly > 0) cfg_.ly = sc.ly;
+  const Config& cfg = cfg_;
   feat_ = drydem::features(cfg);
   cp_ = contact_params(cfg);
   box_.lx = Real(cfg.lx); box_.ly = Real(cfg.ly);
   box_.periodic_x = box_.periodic_y = cfg.periodic;
+  for (std::size_t i = 0; i < sc.size(); ++i)
+    if (sc.body[i] != -1)
+      throw ConfigError("scene: particle " + std::to_string(sc.id[i]) +
+                        " has body != -1; bodies are given as Scene::bodies with their shape");
+  if (sc.size() + 0.0 > 2e9) throw ConfigError("scene: more than 2e9 particles");
   const Index nsph = static_cast<Index>(sc.size());
   Index ncon = 0;
   for (const auto& b : sc.bodies) {
@@ -95,6 +103,16 @@ Engine::Engine(const Config& cfg, const Scene& sc) : cfg_(cfg) {
     ztop = std::max(ztop, sc.z[i] + R);
   }
   if (feat_.bodies) setup_bodies(sc, nsph);
+  for (const auto& sh : sc.shapes) {
+    // A body wider than the box would meet its own periodic image, which no pair rule sees.
+    double reach = 0, rc = 0;
+    for (std::size_t k = 0; k < sh.size(); ++k) {
+      reach = std::max(reach, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]));
+      rc = std::max(rc, sh.radius[k]);
+    }
+    if (cfg.periodic && 2 * reach + 2 * rc + cfg.skin > std::min(cfg.lx, cfg.ly))
+      throw ConfigError("box.lx/box.ly: a body of shape " + sh.name + " spans more than the periodic box");
+  }
   for (const auto& sh : sc.shapes)
     for (std::size_t k = 0; k < sh.size(); ++k) {
       rmin_ = std::min(rmin_, sh.radius[k]);
@@ -220,9 +238,10 @@ void Engine::update_members() {
   // the cells, keyed by body (spheres in the last bin).
   const Index nb = bodies_.size();
   body_keys(store_.view(), nb, body_key_.device());
+  // Only the body bins are put in id order; the last bin (the spheres) is never read.
   bin_sort(body_key_.device(), store_.id.device(), store_.size(), nb + 1, body_count_.device(),
            bodies_.member_start.device(), body_cursor_.device(), bodies_.members.device(), block_sums_.device(),
-           kScanBlocks);
+           kScanBlocks, nb);
 }
 
 void Engine::setup_bodies(const Scene& sc, Index first) {
@@ -317,7 +336,7 @@ void Engine::choose_dt() {
   const double c = cp_.eta_contact * std::sqrt(Reff * h_ref);
   if (c > 0) {
     // Explicit damping is stable for c dt / m < 2; keep a margin scaled with the safety.
-    const double d_damp = 25 * cfg_.safety * meff / c;
+    const double d_damp = std::min(25 * cfg_.safety, 0.5) * meff / c;
     if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
   }
   if (feat_.bodies && cfg_.drag && dt_drag_bodies_ < best) { best = dt_drag_bodies_; which = DtBound::Drag; }

@@ -66,6 +66,12 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "drydem run: error: %s\n", e.what());
     return kExitConfig;
+  } catch (const NonFiniteError& e) {
+    std::fprintf(stderr, "drydem run: error: the start state: %s\n", e.what());
+    return kExitConfig;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "drydem run: error: out of memory setting up the scene (neighbor.max_neighbors, scene size)\n");
+    return kExitIo;
   }
   std::unique_ptr<RunOutput> out;
   std::shared_ptr<spdlog::logger> log;

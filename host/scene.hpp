@@ -20,6 +20,9 @@ struct BodyInit {
 
 // Free spheres in SI units, on the host, in file order, and rigid bodies.
 struct Scene {
+  // The periodic box the scene fills when it differs from box.lx, box.ly (a tiled file
+  // scene: tile_x box.lx by tile_y box.ly); 0: the configuration's box.
+  double lx = 0, ly = 0;
   std::vector<Shape> shapes;
   std::vector<BodyInit> bodies;
   std::vector<std::int64_t> id;

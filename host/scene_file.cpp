@@ -100,8 +100,11 @@ Scene make_scene(const Config& c) {
   Scene s;
   if (c.scene_kind == "file" && !c.scene_file.empty()) {
     const Scene base = read_scene_csv(c.scene_file);
-    std::int64_t max_id = 0;
-    for (auto i : base.id) max_id = i > max_id ? i : max_id;
+    std::int64_t max_id = base.id.front(), min_id = base.id.front();
+    for (auto i : base.id) {
+      max_id = i > max_id ? i : max_id;
+      min_id = i < min_id ? i : min_id;
+    }
     std::int64_t copy = 0;
     for (int ty = 0; ty < c.tile_y; ++ty)
       for (int tx = 0; tx < c.tile_x; ++tx, ++copy)
@@ -110,8 +113,12 @@ Scene make_scene(const Config& c) {
           const double v[10] = {base.x[i] + tx * c.lx, base.y[i] + ty * c.ly, base.z[i],
                                 base.vx[i], base.vy[i], base.vz[i], base.wx[i], base.wy[i],
                                 base.wz[i], base.radius[i]};
-          s.push(base.id[i] + copy * (max_id + 1), base.body[i], v);
+          s.push(base.id[i] + copy * (max_id - min_id + 1), base.body[i], v);
         }
+    if (c.tile_x > 1 || c.tile_y > 1) {
+      s.lx = c.lx * c.tile_x;
+      s.ly = c.ly * c.tile_y;
+    }
   } else if (c.scene_kind == "lattice") {  // a jittered simple-cubic stack of spheres
     std::mt19937_64 rng(12345);
     std::uniform_real_distribution<double> u(-1.0, 1.0);

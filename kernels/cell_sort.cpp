@@ -52,7 +52,8 @@ void exclusive_scan(const Index* in, Index* out, Index n, Index* bs, Index nb) {
 }
 
 void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
-              Index* cursor, Index* order, Index* bs, Index nb) {
+              Index* cursor, Index* order, Index* bs, Index nb, Index nsorted) {
+  if (nsorted < 0 || nsorted > nbins) nsorted = nbins;
   DRYDEM_FOR(firstprivate(count))
   for (Index c = 0; c < nbins; ++c) count[c] = 0;
   // count
@@ -74,7 +75,7 @@ void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Inde
   }
   // order: insertion sort of each bin by id (bins hold tens to hundreds of entries)
   DRYDEM_FOR(firstprivate(id, start, order))
-  for (Index c = 0; c < nbins; ++c) {
+  for (Index c = 0; c < nsorted; ++c) {
     const Index lo = start[c], hi = start[c + 1];
     for (Index a = lo + 1; a < hi; ++a) {
       const Index v = order[a];

@@ -35,9 +35,9 @@ struct NeighborView {
 void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count,
                Index* cell_start, Index* cursor, Index* order, Index* block_sums, Index nblocks);
 // The three passes on any integer key in [0, nbins): order lists the entries bin by bin,
-// by id inside a bin; start has nbins + 1 entries.
+// by id inside each of the first nsorted bins (all by default); start has nbins + 1 entries.
 void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
-              Index* cursor, Index* order, Index* block_sums, Index nblocks);
+              Index* cursor, Index* order, Index* block_sums, Index nblocks, Index nsorted = -1);
 // Key of each particle for the body -> constituents map: its body, or nbodies for a sphere.
 void body_keys(ParticleView p, Index nbodies, Index* key);
 // Exclusive scan of n entries; out has n + 1 entries, out[n] the total.

@@ -3,7 +3,6 @@
 // Verlet and the orientation by Omelyan's quaternion scheme; place_constituents puts the
 // constituents where the body pose says.
 #include <cmath>
-#include "contact_rolling.hpp"
 #include "drag.hpp"
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
@@ -28,8 +27,21 @@ DRYDEM_INLINE void body_half_kick(const BodyView& b, Index k, const StepParams& 
   if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
   b.vx[k] += h * ax; b.vy[k] += h * ay; b.vz[k] += h * az;
   Vec3 L{b.lx[k] + h * b.tx[k], b.ly[k] + h * b.ty[k], b.lz[k] + h * b.tz[k]};
-  // Rolling resistance: an impulse of at most h * limit against the rotation, never reversing it.
-  if (rolling) L = rolling_stop(L, h * b.roll[k]);
+  if (rolling && b.roll[k] > Real(0)) {
+    // Rolling resistance (MODEL.md): an angular impulse s along -omega/|omega|, at most
+    // h * limit, and never more than takes omega's component along its own direction to 0
+    // (s_stop = |omega| / (u . I^-1 u), u = omega/|omega|): it can stop, never reverse.
+    const Quat q = body_q(b, k);
+    const Vec3 w = rotate(q, omega_body(b, k, q, L));
+    const Real wn = norm(w);
+    if (wn > Real(0)) {
+      const Vec3 u = (Real(1) / wn) * w;
+      const Vec3 ub = rotate_inverse(q, u);
+      const Real denom = ub.x * ub.x / b.ix[k] + ub.y * ub.y / b.iy[k] + ub.z * ub.z / b.iz[k];
+      const Real s_stop = wn / denom, s_max = h * b.roll[k];
+      L -= (s_max < s_stop ? s_max : s_stop) * u;
+    }
+  }
   b.lx[k] = L.x; b.ly[k] = L.y; b.lz[k] = L.z;
 }
 

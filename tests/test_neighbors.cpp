@@ -342,3 +342,20 @@ TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
   }
   EXPECT_EQ(full.last_pair().contacts, half.last_pair().contacts);
 }
+
+TEST(Scenes, TiledFileSceneFillsTheLargerBoxWithoutNewOverlaps) {
+  // Tiling copies the periodic scene side by side: the engine's box grows with it, so the
+  // copies neither sit on each other nor change any contact.
+  Config c = peer_cut("full");
+  Engine one(c, make_scene(c));
+  c.tile_x = 2;
+  c.tile_y = 3;
+  const Scene s = make_scene(c);
+  EXPECT_EQ(s.lx, 2 * c.lx);
+  EXPECT_EQ(s.ly, 3 * c.ly);
+  Engine six(c, s);
+  EXPECT_EQ(six.size(), 6 * one.size());
+  EXPECT_EQ(six.last_pair().contacts, 6 * one.last_pair().contacts);
+  EXPECT_NEAR(six.last_pair().max_overlap_ratio, one.last_pair().max_overlap_ratio, 1e-12);
+  EXPECT_EQ(six.config().lx, 2 * c.lx);
+}

@@ -401,3 +401,35 @@ TEST(Orientation, TensorOfIsotropicAndAlignedSets) {
   EXPECT_NEAR(polar_angle_deg(Eigen::Vector3d(1, 0, 0)), 90.0, 1e-12);
   EXPECT_NEAR(polar_angle_deg(Eigen::Vector3d(0, 0, -1)), 0.0, 1e-12);
 }
+
+TEST(Platelet, RollingResistanceStopsASpinWithoutReversingIt) {
+  // A platelet lying on the plate, spinning about its normal: the resistance (mu_roll times
+  // the plate's normal force, against omega) brings it to rest and never turns it back.
+  const Shape sh = make_platelet(8, 1, kR, kRho);
+  Config c = bare();
+  c.wall = true;
+  c.gravity = true;
+  c.gz = -1e3;
+  c.rolling_friction = 1e-8;   // small, so that the stop takes many steps (0.3e-3 m stops it in one)
+  c.contact_viscosity = 0.1;
+  c.dt_fixed = 0;
+  const double q[4] = {1, 0, 0, 0}, w[3] = {0, 0, 200.0};
+  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double h_eq = std::pow(sh.mass * 1e3 / sh.size() / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);
+  Engine e(c, one_body(sh, 5e-6, 5e-6, kR - h_eq, q, w));
+  double prev = 200, t_stop = -1;
+  while (e.time() < 1e-4) {
+    e.step();
+    if (e.steps() % 50 && t_stop < 0) continue;
+    const Snapshot s = e.snapshot();
+    ASSERT_GE(s.bwz[0], -1e-9) << "spin reversed at t = " << e.time();
+    ASSERT_LE(s.bwz[0], prev + 1e-9);
+    if (t_stop < 0 && std::abs(s.bwz[0]) < 1e-6 * 200) t_stop = e.time();
+    prev = s.bwz[0];
+  }
+  // Deceleration bound: mu_roll m g / I_z; the spin stops within the time that predicts.
+  const double decel = c.rolling_friction * sh.mass * 1e3 / sh.inertia[2];
+  ASSERT_GT(t_stop, 0) << "never stopped";
+  EXPECT_LT(t_stop, 1.5 * 200 / decel);
+  EXPECT_GT(t_stop, 0.5 * 200 / decel);
+}

@@ -10,6 +10,7 @@ enum ExitCode : int {
   kExitIo = 1,          // output folder or file could not be written
   kExitConfig = 2,      // bad configuration or command line; nothing was written
   kExitNonFinite = 3,   // the state stopped being finite; last good frame kept
+  kExitNotConverged = 4,  // run.stop_speed was set and not reached by run.max_time / max_steps
 };
 
 int run_main(int argc, char** argv);

@@ -125,6 +125,10 @@ void add_config_options(CLI::App& app, Config& c) {
       ->check(CLI::IsMember({"auto", "full", "half"}));
   opt("--run.max_time", c.max_time, "simulated time to run, s")->check(kPositive);
   opt("--run.max_steps", c.max_steps, "step limit (0: none)")->check(kNonNegative);
+  opt("--run.stop_speed", c.stop_speed,
+      "stop when the fastest particle stays below this speed for run.stop_hold, m/s (0: run to max_time)")
+      ->check(kNonNegative);
+  opt("--run.stop_hold", c.stop_hold, "how long the speed must stay below run.stop_speed, s")->check(kNonNegative);
   opt("--run.threads", c.threads, "OpenMP threads (0: default)")->check(kNonNegative);
   flag("--run.progress", c.progress, "progress line when stderr is a terminal");
   opt("--output.frame_interval", c.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);

@@ -84,6 +84,8 @@ struct Config {
   // [run]
   double max_time = 1e-5;            // s of simulated time
   long long max_steps = 0;           // 0: no step limit
+  double stop_speed = 0;             // m/s; > 0: stop once every particle is slower, held for stop_hold
+  double stop_hold = 1e-6;           // s the speed must stay below stop_speed (after the front reached the plate)
   int threads = 0;                   // OpenMP threads, 0: the runtime's default
   bool progress = true;              // progress line on a terminal
   // [output]

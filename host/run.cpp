@@ -97,6 +97,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   auto last_progress = t0, last_log = t0;
   std::string status = "completed", message;
   int code = kExitOk;
+  bool converged = false;
   double next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
   double next_sample = 0.0;
   double last_frame = -1, last_sample = -1;
@@ -110,8 +111,22 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     out->sample(series_row(E));
     last_sample = E.time();
     next_sample = cfg.series_interval;
+    double quiet_since = -1;   // time the fastest particle fell below run.stop_speed
     while (E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
       E.step();
+      if (cfg.stop_speed > 0) {
+        // MODEL.md section 5: motion has stopped, after the front reached the plate.
+        const bool front_done = !cfg.drying || E.front_z() <= 0;
+        if (front_done && E.last_kick().v_max < cfg.stop_speed) {
+          if (quiet_since < 0) quiet_since = E.time();
+          if (E.time() - quiet_since >= cfg.stop_hold) {
+            converged = true;
+            break;
+          }
+        } else {
+          quiet_since = -1;
+        }
+      }
       const bool series_due = cfg.series_interval > 0 ? E.time() >= next_sample : E.steps() % 100 == 0;
       if (series_due) {
         out->sample(series_row(E));
@@ -138,6 +153,13 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       }
     }
     if (tty) std::fprintf(stderr, "\n");
+    if (converged) status = "converged";
+    if (cfg.stop_speed > 0 && !converged) {
+      status = "not_converged";
+      message = "the fastest particle did not stay below run.stop_speed for run.stop_hold by the end (" +
+                std::string(E.time() >= cfg.max_time ? "run.max_time" : "run.max_steps") + ")";
+      code = kExitNotConverged;
+    }
     if (E.time() > last_frame) write_frame();
     if (E.time() > last_sample) out->sample(series_row(E));
   } catch (const NonFiniteError& e) {
@@ -165,6 +187,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   s["particles"] = n;
   s["bodies"] = E.body_count();
   s["steps"] = E.steps();
+  s["converged"] = cfg.stop_speed > 0 ? nlohmann::json(converged) : nlohmann::json(nullptr);
   s["sim_time_s"] = E.time();
   s["wall_time_s"] = wall;
   s["particle_steps_per_s"] = wall > 0 ? double(n) * double(E.steps()) / wall : 0.0;
@@ -185,10 +208,11 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
                 {"dt_s", E.dt()}};
   s["frames"] = out->frames();
   if (code == kExitNonFinite) s["last_good_frame_time_s"] = last_frame;
-  s["files"] = {{"h5", code == kExitOk ? "run.h5" : "run.h5.partial"}, {"xdmf", code == kExitOk ? "run.xdmf" : ""},
+  const bool complete = code == kExitOk || code == kExitNotConverged;
+  s["files"] = {{"h5", complete ? "run.h5" : "run.h5.partial"}, {"xdmf", complete ? "run.xdmf" : ""},
                 {"config", "config.toml"}, {"log", "run.log"}};
   try {
-    out->finish(code == kExitOk);
+    out->finish(code == kExitOk || code == kExitNotConverged);
     write_atomic(out_dir + "/summary.json", s.dump(2) + "\n");
   } catch (const std::exception& e) {
     log->error("{}", e.what());

@@ -246,3 +246,30 @@ TEST(Cli, PlateletsFromABodiesFileRunAndAppearInTheFrames) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("bad.csv:2"), std::string::npos) << bad.output;
 }
+
+TEST(Cli, StopsWhenMotionHasStoppedOrSaysItDidNot) {
+  const fs::path d = scratch("stop");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  // At rest from the start: converged after run.stop_hold, long before run.max_time.
+  Result r = run_cli("run " + (d / "c.toml").string() +
+                     " --run.max_time 1 --time.dt 1e-9 --run.stop_speed 1e-6 --run.stop_hold 1e-7 --out " +
+                     (d / "quiet").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto j = nlohmann::json::parse(std::ifstream(d / "quiet" / "summary.json"));
+  EXPECT_EQ(j["status"], "converged");
+  EXPECT_TRUE(j["converged"].get<bool>());
+  EXPECT_NEAR(j["sim_time_s"].get<double>(), 1e-7, 2e-9);
+  // Moving for ever (no force, no drag): not converged by run.max_time, exit 4, files complete.
+  write(d / "m.csv",
+        "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n"
+        "1,-1,1e-06,2e-06,3e-06,0.01,0,0,0,0,0,2.5e-07\n");
+  r = run_cli("run " + (d / "c.toml").string() + " --scene.file " + (d / "m.csv").string() +
+              " --run.max_time 1e-7 --time.dt 1e-9 --run.stop_speed 1e-3 --out " + (d / "moving").string());
+  EXPECT_EQ(r.code, 4) << r.output;
+  j = nlohmann::json::parse(std::ifstream(d / "moving" / "summary.json"));
+  EXPECT_EQ(j["status"], "not_converged");
+  EXPECT_FALSE(j["converged"].get<bool>());
+  EXPECT_NE(j["message"].get<std::string>().find("run.max_time"), std::string::npos);
+  EXPECT_TRUE(fs::exists(d / "moving" / "run.h5"));
+}

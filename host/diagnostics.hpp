@@ -13,3 +13,38 @@ Eigen::Matrix3d orientation_tensor(const std::vector<Eigen::Vector3d>& p);
 double polar_angle_deg(const Eigen::Vector3d& p);
 
 }  // namespace drydem
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+
+namespace drydem {
+
+class Engine;
+
+// The paper's diagnostics (MODEL.md section 7) over a run: per bin the orientation tensor's
+// A_xx and the mean polar angle of the platelets whose centre started in the bin; the height
+// as a robust top surface (the 99th percentile of z + R over all DEM particles, not the
+// single highest one), shrinkage S = (H0 - H) / H0, filling fraction phi = solid volume /
+// (L_x L_y H), and per platelet Delta theta = theta_end - theta_start summarised for the
+// outer bins (1 and the last), the inner ones (the middle three) and all.
+class DryingDiagnostics {
+ public:
+  DryingDiagnostics(Engine& e, int bins, double platelet_volume, double density);
+  std::vector<std::pair<std::string, double>> sample(Engine& e);
+  nlohmann::json summary(Engine& e);
+  static double top_surface(std::vector<double> tops);
+
+ private:
+  void measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height);
+  int bins_;
+  std::vector<int> bin_;          // start bin of each body
+  std::vector<double> theta0_;    // start polar angle of each body, degrees
+  double solid_volume_ = 0, area_ = 0, h0_ = 0;
+  std::vector<double> axx0_;
+};
+
+// Five-number summary with Tukey whiskers (1.5 IQR), as a box plot draws it.
+nlohmann::json box_stats(std::vector<double> v);
+
+}  // namespace drydem

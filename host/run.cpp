@@ -10,6 +10,8 @@
 #include <spdlog/spdlog.h>
 #include "commands.hpp"
 #include "config.hpp"
+#include "diagnostics.hpp"
+#include "shapes.hpp"
 #include "engine.hpp"
 #include "output.hpp"
 
@@ -88,6 +90,18 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   }
   Engine& E = *eng;
   const long long n = E.size();
+  // Platelet volume for phi: the solid disc of the configured shape.
+  double vpl = 0;
+  if (E.body_count() > 0)
+    vpl = (cfg.shape_file.empty() ? make_platelet(cfg.aspect_ratio, cfg.layers, cfg.platelet_radius, cfg.density)
+                                  : read_shape_csv(cfg.shape_file, cfg.density))
+              .mass / cfg.density;
+  DryingDiagnostics diag(E, cfg.bins, vpl, cfg.density);
+  auto row = [&] {
+    auto r = series_row(E);
+    for (auto& kv : diag.sample(E)) r.push_back(kv);
+    return r;
+  };
   log->info("drydem {} ({} backend, {} precision): {} particles, {} threads, features: friction={} rolling={} bridges={} wall={} gravity={} drag={}",
             DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
             omp_get_max_threads(), E.features().friction, E.features().rolling, E.features().bridges,
@@ -108,7 +122,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   try {
     write_frame();
     if (next_frame >= 0) next_frame += cfg.frame_interval;
-    out->sample(series_row(E));
+    out->sample(row());
     last_sample = E.time();
     next_sample = cfg.series_interval;
     double quiet_since = -1;   // time the fastest particle fell below run.stop_speed
@@ -129,7 +143,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       }
       const bool series_due = cfg.series_interval > 0 ? E.time() >= next_sample : E.steps() % 100 == 0;
       if (series_due) {
-        out->sample(series_row(E));
+        out->sample(row());
         last_sample = E.time();
         if (cfg.series_interval > 0) next_sample += cfg.series_interval * std::floor((E.time() - next_sample) / cfg.series_interval + 1);
       }
@@ -161,7 +175,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       code = kExitNotConverged;
     }
     if (E.time() > last_frame) write_frame();
-    if (E.time() > last_sample) out->sample(series_row(E));
+    if (E.time() > last_sample) out->sample(row());
   } catch (const NonFiniteError& e) {
     if (tty) std::fprintf(stderr, "\n");
     // The frames written so far are the good ones; the bad state goes to /failure for
@@ -207,6 +221,10 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
                 {"contacts_per_particle", n ? double(E.last_pair().contacts) / n : 0.0},
                 {"dt_s", E.dt()}};
   s["frames"] = out->frames();
+  try {
+    s["diagnostics"] = diag.summary(E);
+  } catch (const std::exception&) {
+  }
   if (code == kExitNonFinite) s["last_good_frame_time_s"] = last_frame;
   const bool complete = code == kExitOk || code == kExitNotConverged;
   s["files"] = {{"h5", complete ? "run.h5" : "run.h5.partial"}, {"xdmf", complete ? "run.xdmf" : ""},

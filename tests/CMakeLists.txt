@@ -18,4 +18,7 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME Output.OpensWithH5pyAndMatchesContract
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_output.py
                    $<TARGET_FILE:drydem> ${CMAKE_CURRENT_BINARY_DIR}/output_check)
+  add_test(NAME Diagnostics.EqualARecomputationFromTheFrames
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_diagnostics.py
+                   $<TARGET_FILE:drydem> ${CMAKE_CURRENT_BINARY_DIR}/diagnostics_check)
 endif()

@@ -67,7 +67,7 @@ void DryingDiagnostics::measure(Engine& e, std::vector<Eigen::Vector3d>& p, doub
   auto& st = e.store();
   st.z.pull();
   std::vector<double> tops(e.size());
-  for (Index i = 0; i < e.size(); ++i) tops[i] = st.z[i] + st.radius[i];
+  for (Index i = 0; i < e.size(); ++i) tops[i] = double(st.z[i]) + double(st.radius[i]);
   height = top_surface(std::move(tops));
   p.clear();
   if (e.body_count() == 0) return;

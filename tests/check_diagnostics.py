@@ -43,8 +43,15 @@ def check(cond, what):
         failures.append(what)
 
 
+# Tolerances of the build's precision: a float build stores quaternions to ~1e-7.
+single = s["precision"] == "float"
+tol_a, tol_th, tol_h, tol_d = (1e-5, 1e-3, 1e-12, 1e-3) if single else (1e-9, 1e-7, 1e-15, 1e-9)
+
+
 def pvec(g):
     w, x, y, z = (g["bodies"][k][:] for k in ("qw", "qx", "qy", "qz"))
+    n = np.sqrt(w * w + x * x + y * y + z * z)   # as the code does
+    w, x, y, z = w / n, x / n, y / n, z / n
     # p = R(q) e_x
     return np.stack([w * w + x * x - y * y - z * z, 2 * (x * y + w * z), 2 * (x * z - w * y)], axis=1)
 
@@ -72,17 +79,17 @@ with h5py.File(os.path.join(out, "run.h5"), "r") as h:
             continue
         axx = np.mean(p1[sel, 0] ** 2)
         th = np.mean(theta(p1[sel]))
-        check(abs(ser["A_xx_bin%d" % (k + 1)][-1] - axx) < 1e-9, "A_xx of bin %d" % (k + 1))
-        check(abs(ser["theta_bin%d" % (k + 1)][-1] - th) < 1e-7, "theta of bin %d" % (k + 1))
-    check(abs(ser["height"][-1] - H1) < 1e-15, "height")
-    check(abs(s["diagnostics"]["height_start_m"] - H0) < 1e-15, "start height")
+        check(abs(ser["A_xx_bin%d" % (k + 1)][-1] - axx) < tol_a, "A_xx of bin %d" % (k + 1))
+        check(abs(ser["theta_bin%d" % (k + 1)][-1] - th) < tol_th, "theta of bin %d" % (k + 1))
+    check(abs(ser["height"][-1] - H1) < tol_h, "height")
+    check(abs(s["diagnostics"]["height_start_m"] - H0) < tol_h, "start height")
     check(abs(s["diagnostics"]["shrinkage"] - (H0 - H1) / H0) < 1e-12, "shrinkage")
     d = theta(p1) - theta(pvec(f0))
-    check(abs(s["diagnostics"]["delta_theta_deg"]["all"]["mean"] - d.mean()) < 1e-9, "mean delta theta")
-    check(abs(s["diagnostics"]["delta_theta_deg"]["all"]["median"] - np.median(d)) < 1e-9, "median delta theta")
+    check(abs(s["diagnostics"]["delta_theta_deg"]["all"]["mean"] - d.mean()) < tol_d, "mean delta theta")
+    check(abs(s["diagnostics"]["delta_theta_deg"]["all"]["median"] - np.median(d)) < tol_d, "median delta theta")
     outer = d[(b == 0) | (b == bins - 1)]
     check(s["diagnostics"]["delta_theta_deg"]["outer"]["n"] == len(outer), "outer count")
-    check(abs(s["diagnostics"]["delta_theta_deg"]["outer"]["q1"] - np.percentile(outer, 25)) < 1e-9, "outer q1")
+    check(abs(s["diagnostics"]["delta_theta_deg"]["outer"]["q1"] - np.percentile(outer, 25)) < tol_d, "outer q1")
 
 if failures:
     print("FAILED:\n  " + "\n  ".join(failures))

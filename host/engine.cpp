@@ -37,6 +37,10 @@ const char* dt_bound_name(DtBound b) {
 }
 
 void NeighborList::allocate(Index n, Index max_nb) {
+  // Slots are addressed k * n + i in 32-bit Index arithmetic on the device.
+  if (static_cast<long long>(n) * max_nb > 2147483647LL)
+    throw ConfigError("scene: " + std::to_string(n) + " particles x " + std::to_string(max_nb) +
+                      " neighbour slots exceed the 32-bit slot index (2^31); split the scene or lower the density");
   n_ = n;
   max_nb_ = max_nb;
   const auto slots = static_cast<std::size_t>(n) * static_cast<std::size_t>(max_nb);
@@ -68,14 +72,15 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
     if (sc.body[i] != -1)
       throw ConfigError("scene: particle " + std::to_string(sc.id[i]) +
                         " has body != -1; bodies are given as Scene::bodies with their shape");
-  if (sc.size() + 0.0 > 2e9) throw ConfigError("scene: more than 2e9 particles");
-  const Index nsph = static_cast<Index>(sc.size());
-  Index ncon = 0;
+  long long total = static_cast<long long>(sc.size());
   for (const auto& b : sc.bodies) {
     if (b.shape < 0 || b.shape >= static_cast<int>(sc.shapes.size())) throw ConfigError("scene: a body refers to a missing shape");
-    ncon += static_cast<Index>(sc.shapes[b.shape].size());
+    total += static_cast<long long>(sc.shapes[b.shape].size());
   }
-  const Index n = nsph + ncon;
+  // Index is 32-bit (include/drydem/types.hpp).
+  if (total > 2147483647LL) throw ConfigError("scene: " + std::to_string(total) + " DEM particles, more than 2^31");
+  const Index nsph = static_cast<Index>(sc.size());
+  const Index n = static_cast<Index>(total);
   feat_.bodies = !sc.bodies.empty();
   store_.resize(n);
   rmin_ = std::numeric_limits<double>::max();

@@ -76,14 +76,13 @@ void DryingDiagnostics::measure(Engine& e, std::vector<Eigen::Vector3d>& p, doub
   for (Index k = 0; k < e.body_count(); ++k) p.push_back(orientation_vector(b.qw[k], b.qx[k], b.qy[k], b.qz[k]));
 }
 
-DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume, double density) : bins_(bins) {
+DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume) : bins_(bins) {
   auto& st = e.store();
   st.radius.pull();
   st.body.pull();
   for (Index i = 0; i < e.size(); ++i)
     if (st.body[i] < 0) solid_volume_ += 4.0 / 3.0 * 3.14159265358979323846 * std::pow(double(st.radius[i]), 3);
   solid_volume_ += e.body_count() * platelet_volume;
-  (void)density;
   area_ = e.config().lx * e.config().ly;
   std::vector<Eigen::Vector3d> p;
   measure(e, p, h0_);

@@ -30,7 +30,7 @@ class Engine;
 // outer bins (1 and the last), the inner ones (the middle three) and all.
 class DryingDiagnostics {
  public:
-  DryingDiagnostics(Engine& e, int bins, double platelet_volume, double density);
+  DryingDiagnostics(Engine& e, int bins, double platelet_volume);
   std::vector<std::pair<std::string, double>> sample(Engine& e);
   nlohmann::json summary(Engine& e);
   static double top_surface(std::vector<double> tops);

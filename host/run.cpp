@@ -96,7 +96,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     vpl = (cfg.shape_file.empty() ? make_platelet(cfg.aspect_ratio, cfg.layers, cfg.platelet_radius, cfg.density)
                                   : read_shape_csv(cfg.shape_file, cfg.density))
               .mass / cfg.density;
-  DryingDiagnostics diag(E, cfg.bins, vpl, cfg.density);
+  DryingDiagnostics diag(E, cfg.bins, vpl);
   auto row = [&] {
     auto r = series_row(E);
     for (auto& kv : diag.sample(E)) r.push_back(kv);

@@ -110,6 +110,14 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   return out;
 }
 
+// Adds a term's force, torque on i and rolling limit to particle i's sums.
+DRYDEM_INLINE void add_to_i(const PairTerm& t, Vec3& F, Vec3& T, Real& L, Real& hmax) {
+  F += t.f;
+  T += t.ti;
+  L += t.roll;
+  hmax = t.ratio > hmax ? t.ratio : hmax;
+}
+
 // The printing plate at z = 0: a flat of infinite radius, R_eff = R_i, at rest.
 template <bool kFriction, bool kRolling>
 DRYDEM_INLINE PairTerm wall_term(const ParticleView& p, Index i, const Particle& a, const ContactParams& c,
@@ -153,21 +161,10 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
     for (Index k = 0; k < cnt; ++k) {
       const Index slot = k * n + i;
       const PairTerm t = pair_term<kFriction, kRolling, kBridges>(p, nl, slot, i, nl.nbr[slot], a, box, c, s);
-      F += t.f;
-      T += t.ti;
-      L += t.roll;
-      if (t.ratio > Real(0)) {
-        ++contacts;
-        hmax = t.ratio > hmax ? t.ratio : hmax;
-      }
+      add_to_i(t, F, T, L, hmax);
+      if (t.ratio > Real(0)) ++contacts;
     }
-    if (kWall) {
-      const PairTerm t = wall_term<kFriction, kRolling>(p, i, a, c, s);
-      F += t.f;
-      T += t.ti;
-      L += t.roll;
-      hmax = t.ratio > hmax ? t.ratio : hmax;
-    }
+    if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
     p.fx[i] = F.x; p.fy[i] = F.y; p.fz[i] = F.z;
     p.tx[i] = T.x; p.ty[i] = T.y; p.tz[i] = T.z;
     p.roll[i] = L;
@@ -216,25 +213,14 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
         const Index j = nl.nbr[slot];
         const PairTerm q = pair_term<kFriction, kRolling, kBridges>(p, nl, slot, i, j, a, box, c, s);
         if (q.f.x == 0 && q.f.y == 0 && q.f.z == 0 && q.roll == 0) continue;
-        F += q.f;
-        T += q.ti;
-        L += q.roll;
+        add_to_i(q, F, T, L, hmax);
         Real* bj = b + 7 * static_cast<std::size_t>(j);
         bj[0] -= q.f.x; bj[1] -= q.f.y; bj[2] -= q.f.z;
         bj[3] += q.tj.x; bj[4] += q.tj.y; bj[5] += q.tj.z;
         bj[6] += q.roll;
-        if (q.ratio > Real(0)) {
-          contacts += 2;
-          hmax = q.ratio > hmax ? q.ratio : hmax;
-        }
+        if (q.ratio > Real(0)) contacts += 2;
       }
-      if (kWall) {
-        const PairTerm q = wall_term<kFriction, kRolling>(p, i, a, c, s);
-        F += q.f;
-        T += q.ti;
-        L += q.roll;
-        hmax = q.ratio > hmax ? q.ratio : hmax;
-      }
+      if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
       Real* bi = b + 7 * static_cast<std::size_t>(i);
       bi[0] += F.x; bi[1] += F.y; bi[2] += F.z;
       bi[3] += T.x; bi[4] += T.y; bi[5] += T.z;

@@ -104,6 +104,7 @@ add_library(drydem_host STATIC
   host/shapes.cpp
   host/diagnostics.cpp
   host/start_config.cpp
+  host/densify.cpp
   host/engine.cpp
   host/output.cpp
   host/run.cpp

@@ -62,6 +62,13 @@ int build_scene_main(int argc, char** argv) {
   j["phi_spheres"] = {{"target", rep.phi_spheres_target}, {"achieved", rep.phi_spheres}};
   j["worst_overlap_ratio"] = eng->last_pair().max_overlap_ratio;
   j["seconds"] = rep.seconds;
+  j["densification"] = {{"used", rep.densified},
+                        {"start_scale", rep.densify.start_scale},
+                        {"growth_stages", rep.densify.stages},
+                        {"sweeps", rep.densify.iterations},
+                        {"max_overlap_ratio", rep.densify.max_overlap},
+                        {"tolerance", cfg.max_overlap},
+                        {"seconds", rep.densify.seconds}};
   j["seed"] = cfg.seed;
   for (std::size_t b = 0; b < rep.bins.size(); ++b) {
     const auto& br = rep.bins[b];
@@ -70,6 +77,7 @@ int build_scene_main(int argc, char** argv) {
                          {"target", matrix_json(br.target)},
                          {"achieved", matrix_json(br.achieved)},
                          {"fit_error_frobenius", br.fit_error},
+                         {"placed", br.placed},
                          {"placed_error_frobenius", br.placed_error}});
   }
   try {

@@ -86,6 +86,10 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--filament.sphere_radius", c.sphere_radius, "sphere radius, m")->check(kPositive);
   opt("--filament.seed", c.seed, "random seed of the fit and the placement");
   opt("--filament.max_attempts", c.max_attempts, "random tries to place one platelet")->check(kAtLeastOne);
+  opt("--filament.max_overlap", c.max_overlap, "densification: largest overlap left, fraction of the smaller radius")
+      ->check(number_check("in [1e-6, 0.5]", [](double v) { return v >= 1e-6 && v <= 0.5; }));
+  opt("--filament.densify_iterations", c.densify_iterations, "densification: relaxation sweeps before it gives up")
+      ->check(kAtLeastOne);
   opt("--box.lx", c.lx, "periodic box length along x, m")->check(kPositive);
   opt("--box.ly", c.ly, "periodic box length along y, m")->check(kPositive);
   flag("--box.periodic", c.periodic, "periodic in x and y");

@@ -42,6 +42,8 @@ struct Config {
   double sphere_radius = 0.25e-6;    // m
   unsigned seed = 1;
   int max_attempts = 50000;          // random tries to place one platelet
+  double max_overlap = 0.01;         // densification ends below this overlap / smaller radius
+  long long densify_iterations = 200000;   // relaxation sweeps before densification gives up
   // [box]
   double lx = 18e-6, ly = 25e-6;     // m
   bool periodic = true;

@@ -1,4 +1,5 @@
 #include "start_config.hpp"
+#include "densify.hpp"
 #include "diagnostics.hpp"
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -177,6 +178,111 @@ std::vector<Eigen::Matrix3d> bin_targets(const Config& c) {
   return out;
 }
 
+namespace {
+
+// Placements at a scale s: every length of the objects times s, the counts of the
+// full-size target. The plate and the top are checked at full size, so growing back to
+// s = 1 never pushes an object through them.
+struct Placement {
+  std::vector<BodyInit> bodies;
+  std::vector<int> bin;                 // of each platelet
+  std::vector<Eigen::Vector3d> spheres;
+  std::string error;                    // empty: placed
+};
+
+// The platelets' particles (at scale s) in an occupancy grid.
+Occupancy occupancy(const Config& c, const Shape& sh, const std::vector<BodyInit>& bodies, double s) {
+  Occupancy occ(c.lx, c.ly, c.lz, 2 * std::max(c.platelet_radius, c.sphere_radius));
+  for (const auto& b : bodies) {
+    const Eigen::Matrix3d Rm = Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
+    for (std::size_t i = 0; i < sh.size(); ++i)
+      occ.add(Eigen::Vector3d(b.x, b.y, b.z) + s * (Rm * Eigen::Vector3d(sh.ox[i], sh.oy[i], sh.oz[i])),
+              s * sh.radius[i]);
+  }
+  return occ;
+}
+
+void place_platelets(const Config& c, const Shape& sh, double s, const std::vector<int>& order,
+                     const std::vector<OrientationFit>& fits, std::mt19937_64& rng, Placement& out) {
+  const double lx = c.lx, ly = c.ly, lz = c.lz, hb = lz / c.bins;
+  std::uniform_real_distribution<double> u(0, 1);
+  Occupancy occ(lx, ly, lz, 2 * std::max(c.platelet_radius, c.sphere_radius));
+  for (int b : order) {
+    const OrientationFit& fit = fits[b];
+    for (std::size_t k = 0; k < fit.p.size(); ++k) {
+      std::vector<Eigen::Vector3d> cons(sh.size());
+      bool ok = false;
+      for (int attempt = 0; attempt < c.max_attempts && !ok; ++attempt) {
+        // A new spin about p at every try: it leaves <p p> alone and lets a platelet turn
+        // flat where the plate or the top is near.
+        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng);
+        const Eigen::Matrix3d Rm = q.toRotationMatrix();
+        const Eigen::Vector3d com(lx * u(rng), ly * u(rng), hb * (b + u(rng)));
+        ok = true;
+        for (std::size_t i = 0; i < sh.size() && ok; ++i) {
+          const Eigen::Vector3d d = Rm * Eigen::Vector3d(sh.ox[i], sh.oy[i], sh.oz[i]);
+          cons[i] = com + s * d;
+          if (com.z() + d.z() < sh.radius[i] || com.z() + d.z() > lz - sh.radius[i]) ok = false;
+          else if (occ.overlap(cons[i], s * sh.radius[i], 0) > 0) ok = false;
+        }
+        if (ok) {
+          BodyInit bi;
+          bi.x = com.x(); bi.y = com.y(); bi.z = com.z();
+          bi.q[0] = q.w(); bi.q[1] = q.x(); bi.q[2] = q.y(); bi.q[3] = q.z();
+          out.bodies.push_back(bi);
+          out.bin.push_back(b);
+          for (std::size_t i = 0; i < sh.size(); ++i) occ.add(cons[i], s * sh.radius[i]);
+        }
+      }
+      if (!ok) {
+        char m[320];
+        std::snprintf(m, sizeof m,
+                      "filament.phi_platelets: platelet %zu of bin %d does not fit without overlap after %d random "
+                      "tries at %.0f %% of full size (%zu platelets placed)",
+                      k + 1, b + 1, c.max_attempts, 100 * s, out.bodies.size());
+        out.error = m;
+        return;
+      }
+    }
+  }
+}
+
+// Spheres of radius s Rs on the sites of an FCC lattice (nearest distance 2 s Rs (1 + 1e-3),
+// periodic in x and y) clear of the platelets (at their scale s_pl), a random choice of
+// as many as phi_Sp asks.
+void place_spheres(const Config& c, const Shape& sh, double s_pl, double s, long long want, std::mt19937_64& rng,
+                   Placement& out) {
+  const double lx = c.lx, ly = c.ly, lz = c.lz, Rs = c.sphere_radius;
+  const Occupancy occ = occupancy(c, sh, out.bodies, s_pl);
+  const double d = 2 * s * Rs * 1.001, a = d * std::sqrt(2.0);
+  const int nx = std::max(1, int(lx / a)), ny = std::max(1, int(ly / a));
+  const double ax = lx / nx, ay = ly / ny;
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  out.spheres.clear();
+  for (int k = 0; Rs + k * a <= lz - Rs; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        for (const auto& bs : basis) {
+          const Eigen::Vector3d pnt((i + bs[0] + 0.25) * ax, (j + bs[1] + 0.25) * ay, Rs + (k + bs[2]) * a);
+          if (pnt.z() > lz - Rs) continue;
+          if (occ.overlap(pnt, s * Rs * 1.0005, 0) > 0) continue;
+          out.spheres.push_back(pnt);
+        }
+  if (want > static_cast<long long>(out.spheres.size())) {
+    char m[320];
+    std::snprintf(m, sizeof m,
+                  "filament.phi_spheres: %lld spheres asked, but only %zu lattice sites are clear of the platelets at "
+                  "%.0f %% of full size",
+                  want, out.spheres.size(), 100 * s);
+    out.error = m;
+    return;
+  }
+  std::shuffle(out.spheres.begin(), out.spheres.end(), rng);
+  out.spheres.resize(static_cast<std::size_t>(want));
+}
+
+}  // namespace
+
 Scene build_filament(const Config& c, FilamentReport* rep) {
   const auto t0 = std::chrono::steady_clock::now();
   const double lx = c.lx, ly = c.ly, lz = c.lz, R = c.platelet_radius, Rs = c.sphere_radius;
@@ -194,110 +300,125 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
                   lx, ly, lz);
     throw ConfigError(m);
   }
-  const double V = lx * ly * lz, hb = lz / c.bins;
+  const double V = lx * ly * lz, hb = lz / c.bins, vsp = 4.0 / 3.0 * kPi * Rs * Rs * Rs;
   std::mt19937_64 rng(c.seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  Occupancy occ(lx, ly, lz, 2 * std::max(R, Rs));
   FilamentReport r;
   r.lx = lx; r.ly = ly; r.lz = lz;
   r.phi_platelets_target = c.phi_platelets;
   r.phi_spheres_target = c.phi_spheres;
   r.platelet_volume = vpl;
   if (c.phi_platelets > 0) s.shapes.push_back(sh);
-  // Platelets, bin by bin: fitted orientations, random positions with the centre in the bin,
-  // no overlap with earlier platelets or the plate, inside the RVE's height.
   const long long total_pl = std::llround(c.phi_platelets * V / vpl);
-  // Outer bins first: the plate and the top leave them the least room.
+  const long long want_sp = std::llround(c.phi_spheres * V / vsp);
+  // The orientations of each bin, fitted once; outer bins are placed first, since the plate
+  // and the top leave them the least room.
   std::vector<int> order;
   for (int lo = 0, hi = c.bins - 1; lo <= hi; ++lo, --hi) {
     order.push_back(lo);
     if (hi != lo) order.push_back(hi);
   }
   r.bins.resize(c.bins);
+  std::vector<OrientationFit> fits(c.bins);
   for (int b : order) {
-    BinReport br;
+    BinReport& br = r.bins[b];
     br.target = targets[b];
-    const long long lo = total_pl * b / c.bins, hi = total_pl * (b + 1) / c.bins;
-    br.platelets = int(hi - lo);
-    const OrientationFit fit = fit_orientations(targets[b], br.platelets, rng);
+    br.platelets = int(total_pl * (b + 1) / c.bins - total_pl * b / c.bins);
+    fits[b] = fit_orientations(targets[b], br.platelets, rng);
     // Any valid target is reachable with three or more platelets: not reaching 1e-3 is a failure.
-    if (br.platelets >= 3 && fit.error > 1e-3) {
+    if (br.platelets >= 3 && fits[b].error > 1e-3) {
       char m[200];
       std::snprintf(m, sizeof m, "filament: the orientation fit of bin %d stopped at a Frobenius error of %.3g (> 1e-3)",
-                    b + 1, fit.error);
+                    b + 1, fits[b].error);
       throw ConfigError(m);
     }
-    br.fit_error = fit.error;
-    br.achieved = fit.achieved;
-    std::vector<Eigen::Vector3d> placed;
-    for (int k = 0; k < br.platelets; ++k) {
-      std::vector<Eigen::Vector3d> cons(sh.size());
-      bool ok = false;
-      for (int attempt = 0; attempt < c.max_attempts && !ok; ++attempt) {
-        // A new spin about p at every try: it leaves <p p> alone and lets a platelet turn
-        // flat where the plate or the top is near.
-        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng);
-        const Eigen::Matrix3d Rm = q.toRotationMatrix();
-        const Eigen::Vector3d com(lx * u(rng), ly * u(rng), hb * (b + u(rng)));
-        ok = true;
-        for (std::size_t i = 0; i < sh.size() && ok; ++i) {
-          cons[i] = com + Rm * Eigen::Vector3d(sh.ox[i], sh.oy[i], sh.oz[i]);
-          if (cons[i].z() < sh.radius[i] || cons[i].z() > lz - sh.radius[i]) ok = false;
-          else if (occ.overlap(cons[i], sh.radius[i], 0) > 0) ok = false;
-        }
-        if (ok) {
-          BodyInit bi;
-          bi.x = com.x(); bi.y = com.y(); bi.z = com.z();
-          bi.q[0] = q.w(); bi.q[1] = q.x(); bi.q[2] = q.y(); bi.q[3] = q.z();
-          s.bodies.push_back(bi);
-          for (std::size_t i = 0; i < sh.size(); ++i) occ.add(cons[i], sh.radius[i]);
-          placed.push_back(fit.p[k]);
-        }
-      }
-      if (!ok) {
-        char m[320];
-        std::snprintf(m, sizeof m,
-                      "filament.phi_platelets: platelet %d of bin %d does not fit without overlap after %d random "
-                      "tries (%zu platelets placed, phi_Pl = %.3g reached of %.3g); this needs densification, which "
-                      "this version does not do: lower phi_platelets or raise filament.max_attempts",
-                      k + 1, b + 1, c.max_attempts, s.bodies.size(), s.bodies.size() * vpl / V, c.phi_platelets);
-        throw ConfigError(m);
-      }
+    br.fit_error = fits[b].error;
+    br.achieved = fits[b].achieved;
+  }
+  // Full size first. Where random insertion jams, place at a reduced size and grow back
+  // (densify.hpp): the platelets first, alone; then the spheres around the full-size
+  // platelets. Each try continues the same random stream: the same seed, the same scene.
+  auto densify_phase = [&](Placement& pl, double scale, bool platelets_full) {
+    DensifyObjects o;
+    o.lx = lx;
+    o.ly = ly;
+    o.lz = lz;
+    o.shape = &sh;
+    o.platelets_full_size = platelets_full;
+    for (std::size_t k = 0; k < pl.bodies.size(); ++k) {
+      const BodyInit& b = pl.bodies[k];
+      o.com.emplace_back(b.x, b.y, b.z);
+      o.rot.push_back(Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix());
+      // The centre stays in its bin: each bin keeps its platelets, so its tensor. (The plate
+      // and the top meet the particles as contacts.)
+      o.zlo.push_back(hb * pl.bin[k]);
+      o.zhi.push_back(hb * (pl.bin[k] + 1) * (1 - 1e-12));
     }
-    br.placed_error = (orientation_tensor(placed) - targets[b]).norm();
-    r.bins[b] = br;
-  }
-  // Spheres on the sites of an FCC lattice (nearest distance 2 Rs (1 + 1e-3), periodic in x
-  // and y) that are clear of the platelets, a random choice of as many as phi_Sp asks.
-  const double d = 2 * Rs * 1.001, a = d * std::sqrt(2.0);
-  const int nx = std::max(1, int(lx / a)), ny = std::max(1, int(ly / a));
-  const double ax = lx / nx, ay = ly / ny;
-  std::vector<Eigen::Vector3d> sites;
-  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  for (int k = 0; Rs + k * a <= lz - Rs; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-        for (const auto& bs : basis) {
-          const Eigen::Vector3d pnt((i + bs[0] + 0.25) * ax, (j + bs[1] + 0.25) * ay, Rs + (k + bs[2]) * a);
-          if (pnt.z() > lz - Rs) continue;
-          if (occ.overlap(pnt, Rs * 1.0005, 0) > 0) continue;
-          sites.push_back(pnt);
-        }
-  const long long want = std::llround(c.phi_spheres * V / (4.0 / 3.0 * kPi * Rs * Rs * Rs));
-  if (want > static_cast<long long>(sites.size())) {
-    char m[320];
-    std::snprintf(m, sizeof m,
-                  "filament.phi_spheres: %lld spheres asked, but only %zu lattice sites are clear of the platelets "
-                  "(phi_Sp <= %.3g here); this needs densification, which this version does not do",
-                  want, sites.size(), sites.size() * (4.0 / 3.0 * kPi * Rs * Rs * Rs) / V);
+    o.sphere = pl.spheres;
+    o.sphere_radius = Rs;
+    o.sphere_zlo = Rs;
+    o.sphere_zhi = lz - Rs;
+    const DensifyReport d = densify(o, scale, c.max_overlap, c.densify_iterations - r.densify.iterations, c.progress);
+    for (std::size_t k = 0; k < pl.bodies.size(); ++k) {
+      BodyInit& b = pl.bodies[k];
+      b.x = o.com[k].x();
+      b.y = o.com[k].y();
+      b.z = o.com[k].z();
+      const Eigen::Quaterniond q(o.rot[k]);
+      b.q[0] = q.w(); b.q[1] = q.x(); b.q[2] = q.y(); b.q[3] = q.z();
+    }
+    pl.spheres = o.sphere;
+    r.densified = true;
+    r.densify.start_scale = std::min(r.densify.start_scale, d.start_scale);
+    r.densify.stages += d.stages;
+    r.densify.iterations += d.iterations;
+    r.densify.backoffs += d.backoffs;
+    r.densify.max_overlap = d.max_overlap;
+    r.densify.seconds += d.seconds;
+  };
+  auto give_up = [&](const Placement& pl) {
+    char m[600];
+    std::snprintf(m, sizeof m, "%s; phi_Pl = %.3g with phi_Sp = %.3g does not pack even from there", pl.error.c_str(),
+                  c.phi_platelets, c.phi_spheres);
     throw ConfigError(m);
+  };
+  auto say = [&](const Placement& pl, double next) {
+    if (c.progress)
+      std::fprintf(stderr, "drydem: random insertion jams (%s); placing at %.0f %% of full size to grow back\n",
+                   pl.error.c_str(), 100 * next);
+  };
+  Placement pl;
+  double s_pl = 1;
+  for (int attempt = 0;; ++attempt) {
+    pl = Placement();
+    place_platelets(c, sh, s_pl, order, fits, rng, pl);
+    if (pl.error.empty()) break;
+    if (attempt == 7) give_up(pl);
+    s_pl *= 0.9;
+    say(pl, s_pl);
   }
-  std::shuffle(sites.begin(), sites.end(), rng);
-  sites.resize(static_cast<std::size_t>(want));
-  std::sort(sites.begin(), sites.end(), [](const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+  if (s_pl < 1) densify_phase(pl, s_pl, false);
+  double s_sp = 1;
+  for (int attempt = 0;; ++attempt) {
+    place_spheres(c, sh, 1.0, s_sp, want_sp, rng, pl);
+    if (pl.error.empty()) break;
+    if (attempt == 7) give_up(pl);
+    s_sp *= 0.9;
+    say(pl, s_sp);
+    pl.error.clear();
+  }
+  if (s_sp < 1) densify_phase(pl, s_sp, true);
+  s.bodies = pl.bodies;
+  std::vector<std::vector<Eigen::Vector3d>> per_bin(c.bins);
+  for (const auto& b : s.bodies)
+    per_bin[std::min(c.bins - 1, int(b.z / hb))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
+  for (int b = 0; b < c.bins; ++b) {
+    r.bins[b].placed_error = (orientation_tensor(per_bin[b]) - targets[b]).norm();
+    r.bins[b].placed = int(per_bin[b].size());
+  }
+  std::sort(pl.spheres.begin(), pl.spheres.end(), [](const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
     return p.z() < q.z() || (p.z() == q.z() && (p.y() < q.y() || (p.y() == q.y() && p.x() < q.x())));
   });
-  for (const auto& p : sites) {
+  for (const auto& p : pl.spheres) {
     const double v[10] = {p.x(), p.y(), p.z(), 0, 0, 0, 0, 0, 0, Rs};
     s.push(static_cast<std::int64_t>(s.size()), -1, v);
   }
@@ -306,7 +427,7 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
   r.platelet_particles = static_cast<long long>(s.bodies.size() * sh.size());
   r.dem_particles = r.spheres + r.platelet_particles;
   r.phi_platelets = r.platelets * vpl / V;
-  r.phi_spheres = r.spheres * (4.0 / 3.0 * kPi * Rs * Rs * Rs) / V;
+  r.phi_spheres = r.spheres * vsp / V;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (rep) *rep = r;
   return s;

@@ -6,6 +6,7 @@
 #include <random>
 #include <string>
 #include <vector>
+#include "densify.hpp"
 #include "scene.hpp"
 
 namespace drydem {
@@ -34,7 +35,8 @@ Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937
 struct BinReport {
   int platelets = 0;
   Eigen::Matrix3d target = Eigen::Matrix3d::Zero(), achieved = Eigen::Matrix3d::Zero();
-  double fit_error = 0, placed_error = 0;   // of the fit, and of the platelets as placed
+  double fit_error = 0, placed_error = 0;   // of the fit, and of the platelets as placed (final)
+  int placed = 0;                           // platelets whose centre ends in this bin
 };
 
 struct FilamentReport {
@@ -44,6 +46,8 @@ struct FilamentReport {
   double phi_platelets_target = 0, phi_spheres_target = 0, phi_platelets = 0, phi_spheres = 0;
   double platelet_volume = 0;   // of one platelet, m^3 (the solid disc)
   double seconds = 0;
+  bool densified = false;       // placed at a reduced size and grown back (densify.hpp)
+  DensifyReport densify;
   std::vector<BinReport> bins;
 };
 

@@ -88,9 +88,10 @@ TEST(OrientationFit, IsotropicAndFullyAlignedTargets) {
 }
 
 TEST(Filament, FillingFractionsAndTensorsOnThePapersGrid) {
-  // phi_Pl 0 to 0.2 (random insertion of platelets; 0.3 needs densification, below),
-  // phi_Sp 0 to 0.4, total at most 0.6, in an 18 x 25 x 30 um RVE.
-  for (double pl : {0.0, 0.1, 0.2})
+  // phi_Pl 0 to 0.3, phi_Sp 0 to 0.4, total at most 0.6, in an 18 x 25 x 30 um RVE. Random
+  // insertion of platelets jams near 0.2: phi_Pl = 0.3 is placed at a reduced size and
+  // grown back (densify.hpp), then the spheres fill the space around the platelets.
+  for (double pl : {0.0, 0.1, 0.2, 0.3})
     for (double sp : {0.0, 0.1, 0.2, 0.3, 0.4}) {
       if (pl + sp > 0.6 + 1e-9) continue;
       const Config c = filament(pl, sp);
@@ -98,15 +99,57 @@ TEST(Filament, FillingFractionsAndTensorsOnThePapersGrid) {
       const Scene s = build_filament(c, &r);
       EXPECT_NEAR(r.phi_platelets, pl, 0.01) << pl << "/" << sp;
       EXPECT_NEAR(r.phi_spheres, sp, 0.01) << pl << "/" << sp;
-      for (const auto& b : r.bins)
-        if (b.platelets >= 3) EXPECT_LE(b.placed_error, 1e-3) << "bin tensor " << pl << "/" << sp;
-      // No overlap anywhere: the engine's own contact search finds none.
+      EXPECT_EQ(r.densified, pl > 0.25) << pl << "/" << sp;
+      for (int b = 0; b < c.bins; ++b) {
+        EXPECT_EQ(r.bins[b].placed, r.bins[b].platelets) << "bin " << b + 1 << " keeps its platelets";
+        if (r.bins[b].platelets >= 3) EXPECT_LE(r.bins[b].placed_error, 1e-3) << "bin tensor " << pl << "/" << sp;
+      }
+      // The engine's own contact search: no overlap at all from random insertion; after
+      // densification none beyond filament.max_overlap (a fraction of the smaller radius).
       if (s.size() + s.bodies.size() > 0 && pl + sp > 0) {
         Engine e(c, s);
-        EXPECT_EQ(e.last_pair().max_overlap_ratio, 0.0) << pl << "/" << sp;
-        EXPECT_EQ(e.last_pair().contacts, 0) << pl << "/" << sp;
+        if (r.densified) {
+          EXPECT_LE(e.last_pair().max_overlap_ratio, c.max_overlap * (1 + 1e-6)) << pl << "/" << sp;
+          EXPECT_LE(r.densify.max_overlap, c.max_overlap) << pl << "/" << sp;
+          EXPECT_GT(r.densify.max_overlap, 0.0) << "a densified packing touches";
+        } else {
+          EXPECT_EQ(e.last_pair().max_overlap_ratio, 0.0) << pl << "/" << sp;
+          EXPECT_EQ(e.last_pair().contacts, 0) << pl << "/" << sp;
+        }
       }
     }
+}
+
+TEST(Filament, DensificationHoldsEveryPlateletsOrientationVector) {
+  // Growth turns a platelet only about its own p: <p p> of every bin is the fitted one, and
+  // p of each platelet is the one it was placed with (the same seed without the growth
+  // would not place them, so compare with the fit: every p is a unit vector whose tensor per
+  // bin equals the fit's achieved tensor to rounding).
+  Config c = filament(0.3, 0.1);
+  c.max_overlap = 0.002;   // a tighter end than the default, still reached
+  FilamentReport r;
+  const Scene s = build_filament(c, &r);
+  ASSERT_TRUE(r.densified);
+  EXPECT_LT(r.densify.start_scale, 1.0);
+  EXPECT_LE(r.densify.max_overlap, 0.002);
+  std::vector<std::vector<Eigen::Vector3d>> per(c.bins);
+  for (const auto& b : s.bodies) {
+    const double qn = std::sqrt(b.q[0] * b.q[0] + b.q[1] * b.q[1] + b.q[2] * b.q[2] + b.q[3] * b.q[3]);
+    EXPECT_NEAR(qn, 1.0, 1e-12);
+    per[std::min(c.bins - 1, int(b.z / (c.lz / c.bins)))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
+  }
+  for (int b = 0; b < c.bins; ++b)
+    EXPECT_LE((orientation_tensor(per[b]) - r.bins[b].achieved).norm(), 1e-12) << "bin " << b + 1;
+  Engine e(c, s);
+  EXPECT_LE(e.last_pair().max_overlap_ratio, 0.002 * (1 + 1e-6));
+  // The same seed gives the same densified scene.
+  const Scene t = build_filament(c);
+  ASSERT_EQ(t.bodies.size(), s.bodies.size());
+  for (std::size_t k = 0; k < s.bodies.size(); ++k) {
+    EXPECT_EQ(t.bodies[k].x, s.bodies[k].x);
+    EXPECT_EQ(t.bodies[k].q[2], s.bodies[k].q[2]);
+  }
+  EXPECT_EQ(t.x, s.x);
 }
 
 TEST(Filament, PlateletCentresLieInTheirBinsWithTheBinsTensor) {
@@ -154,12 +197,16 @@ TEST(Filament, ImpossibleRequestsFailEarlyWithAReason) {
   }
   Config dense = filament(0.5, 0.3);
   EXPECT_THROW(validate(dense), ConfigError);   // beyond what the shapes can pack
-  // phi_Pl = 0.3 jams random insertion: a clear message instead of a silent shortfall.
+  // Platelets that cannot pack with their orientations held (0.6 of aspect-ratio-12 discs,
+  // 7 bins in a 30 um RVE): densification gives up with a message, not a silent shortfall.
+  Config jam = filament(0.6, 0.0);
+  jam.densify_iterations = 3000;
+  jam.max_attempts = 2000;
   try {
-    build_filament(filament(0.3, 0.0));
-    ADD_FAILURE() << "phi_Pl = 0.3 should need densification";
+    build_filament(jam);
+    ADD_FAILURE() << "phi_Pl = 0.6 should not pack";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("densification"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("densification stalled"), std::string::npos) << e.what();
   }
 }
 

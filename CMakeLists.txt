@@ -105,6 +105,7 @@ add_library(drydem_host STATIC
   host/diagnostics.cpp
   host/start_config.cpp
   host/densify.cpp
+  host/checkpoint.cpp
   host/engine.cpp
   host/output.cpp
   host/run.cpp

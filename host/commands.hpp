@@ -11,6 +11,7 @@ enum ExitCode : int {
   kExitConfig = 2,      // bad configuration or command line; nothing was written
   kExitNonFinite = 3,   // the state stopped being finite; last good frame kept
   kExitNotConverged = 4,  // run.stop_speed was set and not reached by run.max_time / max_steps
+  kExitInterrupted = 5,   // SIGINT or SIGTERM: a checkpoint was written; drydem run --resume DIR goes on
 };
 
 int run_main(int argc, char** argv);

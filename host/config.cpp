@@ -135,6 +135,9 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--run.stop_hold", c.stop_hold, "how long the speed must stay below run.stop_speed, s")->check(kNonNegative);
   opt("--run.threads", c.threads, "OpenMP threads (0: default)")->check(kNonNegative);
   flag("--run.progress", c.progress, "progress line when stderr is a terminal");
+  opt("--run.checkpoint_interval", c.checkpoint_interval,
+      "wall-clock seconds between checkpoints (DIR/checkpoint.bin); 0: only on SIGINT/SIGTERM")
+      ->check(kNonNegative);
   opt("--output.frame_interval", c.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);
   opt("--output.series_interval", c.series_interval, "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
 }

@@ -90,6 +90,7 @@ struct Config {
   double stop_hold = 1e-6;           // s the speed must stay below stop_speed (after the front reached the plate)
   int threads = 0;                   // OpenMP threads, 0: the runtime's default
   bool progress = true;              // progress line on a terminal
+  double checkpoint_interval = 600;  // s of wall-clock time between checkpoints; 0: only on a signal
   // [output]
   double frame_interval = 0;         // s between frames; 0: first and last only
   double series_interval = 0;        // s between series samples; 0: every 100 steps

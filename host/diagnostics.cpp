@@ -1,4 +1,5 @@
 #include "diagnostics.hpp"
+#include "checkpoint.hpp"
 #include <Eigen/Geometry>
 #include <cmath>
 
@@ -141,6 +142,22 @@ nlohmann::json DryingDiagnostics::summary(Engine& e) {
     j["delta_theta_deg"] = {{"outer", box_stats(outer)}, {"inner", box_stats(inner)}, {"all", box_stats(all)}};
   }
   return j;
+}
+
+void DryingDiagnostics::save(Blob& b) const {
+  b.put(bins_);
+  b.put(bin_);
+  b.put(theta0_);
+  b.put(solid_volume_); b.put(area_); b.put(h0_);
+  b.put(axx0_);
+}
+
+void DryingDiagnostics::load(BlobReader& r) {
+  r.expect(bins_, "diagnostics.bins");
+  r.get(bin_);
+  r.get(theta0_);
+  r.get(solid_volume_); r.get(area_); r.get(h0_);
+  r.get(axx0_);
 }
 
 }  // namespace drydem

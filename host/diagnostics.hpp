@@ -34,6 +34,9 @@ class DryingDiagnostics {
   std::vector<std::pair<std::string, double>> sample(Engine& e);
   nlohmann::json summary(Engine& e);
   static double top_surface(std::vector<double> tops);
+  // The start values, for a checkpoint.
+  void save(class Blob& b) const;
+  void load(class BlobReader& r);
 
  private:
   void measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height);

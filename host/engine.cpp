@@ -466,6 +466,65 @@ Snapshot Engine::snapshot() {
   return s;
 }
 
+namespace {
+template <class T>
+void put_array(Blob& b, DeviceArray<T>& a) {
+  a.pull();
+  b.put(a.host_vector());
+}
+// Into the array's existing (mapped) host buffer, then to the device.
+template <class T>
+void get_array(BlobReader& r, DeviceArray<T>& a, const char* what) {
+  std::vector<T> v;
+  r.get(v);
+  if (v.size() != a.size()) throw CheckpointError(std::string("checkpoint: the size of ") + what + " differs from this run's");
+  std::copy(v.begin(), v.end(), a.host());
+  a.push();
+}
+}  // namespace
+
+void Engine::save(Blob& b) {
+  b.put(store_.size());
+  b.put(bodies_.size());
+  for (auto* a : store_.real_fields()) put_array(b, *a);
+  put_array(b, store_.id);
+  put_array(b, store_.body);
+  b.put(nl_.max_nb());
+  b.put(nl_.half);
+  put_array(b, nl_.nbr); put_array(b, nl_.count);
+  put_array(b, nl_.zx); put_array(b, nl_.zy); put_array(b, nl_.zz);
+  put_array(b, nl_.flag);
+  if (feat_.bodies) {
+    for (auto* a : bodies_.real_fields()) put_array(b, *a);
+    put_array(b, bodies_.member_start);
+    put_array(b, bodies_.members);
+  }
+  b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_);
+  b.put(kick_); b.put(pair_); b.put(bound_counts_); b.put(last_bound_);
+}
+
+void Engine::load(BlobReader& r) {
+  r.expect(store_.size(), "the number of DEM particles");
+  r.expect(bodies_.size(), "the number of bodies");
+  for (auto* a : store_.real_fields()) get_array(r, *a, "a particle field");
+  get_array(r, store_.id, "id");
+  get_array(r, store_.body, "body");
+  Index max_nb = 0;
+  r.get(max_nb);
+  r.expect(nl_.half, "the neighbour list kind");
+  if (max_nb != nl_.max_nb()) nl_.allocate(store_.size(), max_nb);
+  get_array(r, nl_.nbr, "the neighbour list"); get_array(r, nl_.count, "the neighbour counts");
+  get_array(r, nl_.zx, "the springs"); get_array(r, nl_.zy, "the springs"); get_array(r, nl_.zz, "the springs");
+  get_array(r, nl_.flag, "the contact flags");
+  if (feat_.bodies) {
+    for (auto* a : bodies_.real_fields()) get_array(r, *a, "a body field");
+    get_array(r, bodies_.member_start, "the body members");
+    get_array(r, bodies_.members, "the body members");
+  }
+  r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_);
+  r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
+}
+
 std::size_t Engine::device_bytes() const {
   auto nlb = [](const NeighborList& l) {
     return l.nbr.bytes() + l.count.bytes() + l.zx.bytes() * 3 + l.flag.bytes();

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include "checkpoint.hpp"
 #include "config.hpp"
 #include "kernels.hpp"
 #include "scene.hpp"
@@ -60,6 +61,11 @@ class Engine {
   void compute_forces();
 
   Snapshot snapshot();                 // pulls the state from the device
+  // The whole state (arrays in their current order, the neighbour list and its springs,
+  // the bodies, time and step control), for a checkpoint; load() restores it into an
+  // engine built from the same configuration and scene, bitwise.
+  void save(Blob& b);
+  void load(BlobReader& r);
   double time() const { return time_; }
   double dt() const { return dt_; }
   long long steps() const { return steps_; }

@@ -1,4 +1,5 @@
 #include "output.hpp"
+#include "checkpoint.hpp"
 #include "diagnostics.hpp"
 #include <hdf5.h>
 #include <cerrno>
@@ -77,6 +78,50 @@ RunOutput::RunOutput(const std::string& dir, const std::string& name) : dir_(dir
   H5Gclose(g);
   g = H5Gcreate2(file_, "/series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   H5Gclose(g);
+}
+
+void RunOutput::save(Blob& b) const {
+  b.put(frame_times_);
+  b.put(std::vector<std::uint64_t>(frame_sizes_.begin(), frame_sizes_.end()));
+  b.put(static_cast<std::uint64_t>(series_names_.size()));
+  for (const auto& n : series_names_) b.put(n);
+  b.put(static_cast<std::uint64_t>(series_.size()));
+  for (const auto& v : series_) b.put(v);
+}
+
+RunOutput::RunOutput(const std::string& dir, BlobReader& r) : dir_(dir), name_("run") {
+  r.get(frame_times_);
+  std::vector<std::uint64_t> sizes;
+  r.get(sizes);
+  frame_sizes_.assign(sizes.begin(), sizes.end());
+  std::uint64_t n = 0;
+  r.get(n);
+  series_names_.resize(static_cast<std::size_t>(n));
+  for (auto& s : series_names_) r.get(s);
+  r.get(n);
+  series_.resize(static_cast<std::size_t>(n));
+  for (auto& v : series_) r.get(v);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const std::string part = dir + "/run.h5.partial";
+  file_ = H5Fopen(part.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  if (file_ < 0) throw OutputError("cannot reopen '" + part + "' to resume (missing, or the folder is not writable)");
+  // Frames written after the checkpoint are written again by the resumed run.
+  for (std::size_t k = frame_times_.size();; ++k) {
+    const std::string g = "/frames/" + std::to_string(k);
+    if (H5Lexists(file_, g.c_str(), H5P_DEFAULT) <= 0) break;
+    check(H5Ldelete(file_, g.c_str(), H5P_DEFAULT), "drop " + g);
+  }
+  for (std::size_t k = 0; k < frame_times_.size(); ++k)
+    if (H5Lexists(file_, ("/frames/" + std::to_string(k)).c_str(), H5P_DEFAULT) <= 0)
+      throw OutputError("'" + part + "' lacks frame " + std::to_string(k) + " that the checkpoint counts");
+  if (H5Lexists(file_, "/failure", H5P_DEFAULT) > 0) H5Ldelete(file_, "/failure", H5P_DEFAULT);
+  // The interrupted run wrote its series so far and complete = 0: both are written anew.
+  if (H5Lexists(file_, "/series", H5P_DEFAULT) > 0) check(H5Ldelete(file_, "/series", H5P_DEFAULT), "drop /series");
+  hid_t g = H5Gcreate2(file_, "/series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  if (g < 0) throw OutputError("HDF5: cannot create /series");
+  H5Gclose(g);
+  if (H5Aexists(file_, "complete") > 0) H5Adelete(file_, "complete");
+  H5Fflush(file_, H5F_SCOPE_GLOBAL);
 }
 
 RunOutput::~RunOutput() {

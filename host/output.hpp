@@ -18,6 +18,10 @@ class RunOutput {
  public:
   // Creates dir if needed and opens dir/<name>.h5.partial (name: run, or scene for build-scene).
   explicit RunOutput(const std::string& dir, const std::string& name = "run");
+  // Reopens dir/run.h5.partial of an interrupted run at the state a checkpoint saved: frames
+  // written after it are dropped, the series so far restored.
+  RunOutput(const std::string& dir, class BlobReader& r);
+  void save(class Blob& b) const;
   ~RunOutput();
   RunOutput(const RunOutput&) = delete;
   RunOutput& operator=(const RunOutput&) = delete;

@@ -2,12 +2,15 @@
 #include <omp.h>
 #include <unistd.h>
 #include <chrono>
+#include <csignal>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
+#include "checkpoint.hpp"
 #include "commands.hpp"
 #include "config.hpp"
 #include "diagnostics.hpp"
@@ -58,34 +61,58 @@ std::string explain(const CLI::ParseError& e, const std::string& config) {
   return m;
 }
 
-int simulate(const Config& cfg, const std::string& resolved, const std::string& out_dir) {
+volatile std::sig_atomic_t g_signal = 0;
+extern "C" void on_signal(int sig) { g_signal = sig; }
+
+// The run loop's own state, saved with every checkpoint.
+struct LoopState {
+  double next_frame = -1, next_sample = 0, last_frame = -1, last_sample = -1, quiet_since = -1;
+  double wall_before = 0;   // wall seconds of the earlier parts of a resumed run
+  long long steps_before = 0;
+  int threads = 0;
+};
+
+constexpr char kMagic[16] = "drydem-ckpt-v1";
+
+std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const RunOutput& out, const LoopState& ls) {
+  Blob b;
+  for (char c : kMagic) b.put(c);
+  b.put(std::string(DRYDEM_BACKEND_NAME));
+  b.put(static_cast<int>(sizeof(Real)));
+  b.put(ls.threads);
+  E.save(b);
+  diag.save(b);
+  out.save(b);
+  b.put(ls);
+  return b.bytes();
+}
+
+int simulate(const Config& cfg, const std::string& resolved, const std::string& out_dir, bool resume) {
   if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
+  const std::string ckpt_path = out_dir + "/checkpoint.bin";
   std::unique_ptr<Engine> eng;
+  std::unique_ptr<BlobReader> ck;
   try {
     validate(cfg);
+    if (resume) {
+      ck = std::make_unique<BlobReader>(read_checkpoint_file(ckpt_path));
+      for (char c : kMagic) ck->expect(c, "the file type (not a drydem checkpoint)");
+      ck->expect(std::string(DRYDEM_BACKEND_NAME), "the backend");
+      ck->expect(static_cast<int>(sizeof(Real)), "the precision");
+    }
     const Scene scene = make_scene(cfg);
     eng = std::make_unique<Engine>(cfg, scene);
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+    return kExitConfig;
+  } catch (const CheckpointError& e) {
+    std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path.c_str(), e.what());
     return kExitConfig;
   } catch (const NonFiniteError& e) {
     std::fprintf(stderr, "drydem run: error: the start state: %s\n", e.what());
     return kExitConfig;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "drydem run: error: out of memory setting up the scene (neighbor.max_neighbors, scene size)\n");
-    return kExitIo;
-  }
-  std::unique_ptr<RunOutput> out;
-  std::shared_ptr<spdlog::logger> log;
-  try {
-    out = std::make_unique<RunOutput>(out_dir);
-    write_atomic(out_dir + "/config.toml", resolved);
-    auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out_dir + "/run.log", true);
-    auto err_sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
-    log = std::make_shared<spdlog::logger>("drydem", spdlog::sinks_init_list{err_sink, file_sink});
-    log->set_pattern("[%Y-%m-%d %H:%M:%S] %v");
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "drydem run: error: %s\n", e.what());
     return kExitIo;
   }
   Engine& E = *eng;
@@ -97,85 +124,160 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
                                   : read_shape_csv(cfg.shape_file, cfg.density))
               .mass / cfg.density;
   DryingDiagnostics diag(E, cfg.bins, vpl);
+  LoopState ls;
+  std::unique_ptr<RunOutput> out;
+  std::shared_ptr<spdlog::logger> log;
+  try {
+    if (resume) {
+      int threads = 0;
+      ck->get(threads);
+      E.load(*ck);
+      diag.load(*ck);
+      out = std::make_unique<RunOutput>(out_dir, *ck);
+      ck->get(ls);
+      if (!ck->done()) throw CheckpointError("checkpoint: trailing bytes");
+      if (threads != omp_get_max_threads())
+        std::fprintf(stderr, "drydem run: warning: the checkpoint ran with %d threads, this run has %d: it goes on, "
+                             "but not bitwise as the uninterrupted run would\n", threads, omp_get_max_threads());
+    } else {
+      out = std::make_unique<RunOutput>(out_dir);
+      write_atomic(out_dir + "/config.toml", resolved);
+      std::error_code ec;
+      std::filesystem::remove(ckpt_path, ec);   // a stale one from an earlier run here
+    }
+    auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out_dir + "/run.log", !resume);
+    auto err_sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
+    log = std::make_shared<spdlog::logger>("drydem", spdlog::sinks_init_list{err_sink, file_sink});
+    log->set_pattern("[%Y-%m-%d %H:%M:%S] %v");
+  } catch (const CheckpointError& e) {
+    std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path.c_str(), e.what());
+    return kExitConfig;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+    return kExitIo;
+  }
+  ls.threads = omp_get_max_threads();
   auto row = [&] {
     auto r = series_row(E);
     for (auto& kv : diag.sample(E)) r.push_back(kv);
     return r;
   };
-  log->info("drydem {} ({} backend, {} precision): {} particles, {} threads, features: friction={} rolling={} bridges={} wall={} gravity={} drag={}",
-            DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
-            omp_get_max_threads(), E.features().friction, E.features().rolling, E.features().bridges,
-            E.features().wall, E.features().gravity, E.features().drag);
+  if (resume)
+    log->info("drydem {}: resuming {} at t = {:.6g} s, step {} ({} particles, {} threads)", DRYDEM_VERSION, out_dir,
+              E.time(), E.steps(), n, omp_get_max_threads());
+  else
+    log->info("drydem {} ({} backend, {} precision): {} particles, {} threads, features: friction={} rolling={} bridges={} wall={} gravity={} drag={}",
+              DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
+              omp_get_max_threads(), E.features().friction, E.features().rolling, E.features().bridges,
+              E.features().wall, E.features().gravity, E.features().drag);
+  g_signal = 0;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   const bool tty = cfg.progress && isatty(2);
   const auto t0 = Clock::now();
-  auto last_progress = t0, last_log = t0;
+  auto last_progress = t0, last_log = t0, last_ckpt = t0;
+  const long long steps0 = E.steps();
+  const double time0 = E.time();
   std::string status = "completed", message;
   int code = kExitOk;
-  bool converged = false;
-  double next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
-  double next_sample = 0.0;
-  double last_frame = -1, last_sample = -1;
+  bool converged = false, interrupted = false;
+  long long checkpoints = 0;
   auto write_frame = [&] {
     out->frame(E.snapshot());
-    last_frame = E.time();
+    ls.last_frame = E.time();
+  };
+  auto checkpoint = [&] {
+    ls.wall_before += std::chrono::duration<double>(Clock::now() - last_ckpt).count();
+    last_ckpt = Clock::now();
+    write_checkpoint_file(ckpt_path, checkpoint_bytes(E, diag, *out, ls));
+    ++checkpoints;
+  };
+  // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
+  // bound where the run stops on convergence).
+  auto progress_text = [&](double wall) {
+    const double frac = E.time() / cfg.max_time, done_frac = frac > 0 ? frac : 0;
+    const double rate = (E.steps() - steps0) / std::max(wall, 1e-9);
+    const double sim_rate = (E.time() - time0) / std::max(wall, 1e-9);
+    const double left = sim_rate > 0 ? (cfg.max_time - E.time()) / sim_rate : 0;
+    char b[320];
+    std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s left",
+                  E.time(), cfg.max_time, 100 * done_frac,
+                  cfg.drying ? fmt::format("{:.4g} m", E.front_z()).c_str() : "off", E.steps(), rate, rate * n,
+                  left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
+    return std::string(b);
   };
   try {
-    write_frame();
-    if (next_frame >= 0) next_frame += cfg.frame_interval;
-    out->sample(row());
-    last_sample = E.time();
-    next_sample = cfg.series_interval;
-    double quiet_since = -1;   // time the fastest particle fell below run.stop_speed
+    if (!resume) {
+      ls.next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
+      write_frame();
+      if (ls.next_frame >= 0) ls.next_frame += cfg.frame_interval;
+      out->sample(row());
+      ls.last_sample = E.time();
+      ls.next_sample = cfg.series_interval;
+    }
     while (E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
+      if (g_signal) {
+        interrupted = true;
+        break;
+      }
       E.step();
       if (cfg.stop_speed > 0) {
         // MODEL.md section 5: motion has stopped, after the front reached the plate.
         const bool front_done = !cfg.drying || E.front_z() <= 0;
         if (front_done && E.last_kick().v_max < cfg.stop_speed) {
-          if (quiet_since < 0) quiet_since = E.time();
-          if (E.time() - quiet_since >= cfg.stop_hold) {
+          if (ls.quiet_since < 0) ls.quiet_since = E.time();
+          if (E.time() - ls.quiet_since >= cfg.stop_hold) {
             converged = true;
             break;
           }
         } else {
-          quiet_since = -1;
+          ls.quiet_since = -1;
         }
       }
-      const bool series_due = cfg.series_interval > 0 ? E.time() >= next_sample : E.steps() % 100 == 0;
+      const bool series_due = cfg.series_interval > 0 ? E.time() >= ls.next_sample : E.steps() % 100 == 0;
       if (series_due) {
         out->sample(row());
-        last_sample = E.time();
-        if (cfg.series_interval > 0) next_sample += cfg.series_interval * std::floor((E.time() - next_sample) / cfg.series_interval + 1);
+        ls.last_sample = E.time();
+        if (cfg.series_interval > 0)
+          ls.next_sample += cfg.series_interval * std::floor((E.time() - ls.next_sample) / cfg.series_interval + 1);
       }
-      if (next_frame >= 0 && E.time() >= next_frame) {
+      if (ls.next_frame >= 0 && E.time() >= ls.next_frame) {
         write_frame();
-        next_frame += cfg.frame_interval * std::floor((E.time() - next_frame) / cfg.frame_interval + 1);
+        ls.next_frame += cfg.frame_interval * std::floor((E.time() - ls.next_frame) / cfg.frame_interval + 1);
       }
       const auto now = Clock::now();
+      if (cfg.checkpoint_interval > 0 && now - last_ckpt > std::chrono::duration<double>(cfg.checkpoint_interval))
+        checkpoint();
       if (tty && now - last_progress > std::chrono::milliseconds(500)) {
-        const double wall = std::chrono::duration<double>(now - t0).count();
-        const double frac = E.time() / cfg.max_time;
-        std::fprintf(stderr, "\rdrydem: t = %.4g / %.4g s, step %lld, dt %.3g s, %.3g particle-steps/s, %.0f s left   ",
-                     E.time(), cfg.max_time, E.steps(), E.dt(), n * E.steps() / std::max(wall, 1e-9),
-                     frac > 0 ? wall * (1 - frac) / frac : 0.0);
+        std::fprintf(stderr, "\rdrydem: %s   ", progress_text(std::chrono::duration<double>(now - t0).count()).c_str());
         last_progress = now;
       }
       if (now - last_log > std::chrono::seconds(10)) {
-        log->sinks()[1]->log(spdlog::details::log_msg("drydem", spdlog::level::info,
-            fmt::format("progress: t = {:.4g} s, step {}, dt {:.3g} s", E.time(), E.steps(), E.dt())));
+        log->sinks()[1]->log(spdlog::details::log_msg(
+            "drydem", spdlog::level::info,
+            "progress: " + progress_text(std::chrono::duration<double>(now - t0).count())));
         last_log = now;
       }
     }
     if (tty) std::fprintf(stderr, "\n");
-    if (converged) status = "converged";
-    if (cfg.stop_speed > 0 && !converged) {
-      status = "not_converged";
-      message = "the fastest particle did not stay below run.stop_speed for run.stop_hold by the end (" +
-                std::string(E.time() >= cfg.max_time ? "run.max_time" : "run.max_steps") + ")";
-      code = kExitNotConverged;
+    if (interrupted) {
+      checkpoint();
+      status = "interrupted";
+      message = std::string("stopped by ") + (g_signal == SIGINT ? "SIGINT" : "SIGTERM") +
+                "; the state is in checkpoint.bin: drydem run --resume " + out_dir + " goes on";
+      code = kExitInterrupted;
+      log->warn("{} at t = {:.6g} s, step {}", message, E.time(), E.steps());
+    } else {
+      if (converged) status = "converged";
+      if (cfg.stop_speed > 0 && !converged) {
+        status = "not_converged";
+        message = "the fastest particle did not stay below run.stop_speed for run.stop_hold by the end (" +
+                  std::string(E.time() >= cfg.max_time ? "run.max_time" : "run.max_steps") + ")";
+        code = kExitNotConverged;
+      }
+      if (E.time() > ls.last_frame) write_frame();
+      if (E.time() > ls.last_sample) out->sample(row());
     }
-    if (E.time() > last_frame) write_frame();
-    if (E.time() > last_sample) out->sample(row());
   } catch (const NonFiniteError& e) {
     if (tty) std::fprintf(stderr, "\n");
     // The frames written so far are the good ones; the bad state goes to /failure for
@@ -190,7 +292,9 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     log->error("stopped: {}", e.what());
     return kExitIo;
   }
-  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  const double wall = ls.wall_before + std::chrono::duration<double>(Clock::now() - last_ckpt).count();
   nlohmann::json s;
   s["drydem_version"] = DRYDEM_VERSION;
   s["backend"] = DRYDEM_BACKEND_NAME;
@@ -205,6 +309,8 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   s["sim_time_s"] = E.time();
   s["wall_time_s"] = wall;
   s["particle_steps_per_s"] = wall > 0 ? double(n) * double(E.steps()) / wall : 0.0;
+  s["checkpoints_written"] = checkpoints;
+  s["resumed"] = resume;
   s["neighbor_rebuilds"] = E.rebuilds();
   s["max_neighbors"] = E.max_neighbors();
   nlohmann::json bounds;
@@ -225,13 +331,18 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     s["diagnostics"] = diag.summary(E);
   } catch (const std::exception&) {
   }
-  if (code == kExitNonFinite) s["last_good_frame_time_s"] = last_frame;
+  if (code == kExitNonFinite) s["last_good_frame_time_s"] = ls.last_frame;
+  if (interrupted) s["resume"] = "drydem run --resume " + out_dir;
   const bool complete = code == kExitOk || code == kExitNotConverged;
   s["files"] = {{"h5", complete ? "run.h5" : "run.h5.partial"}, {"xdmf", complete ? "run.xdmf" : ""},
                 {"config", "config.toml"}, {"log", "run.log"}};
   try {
     out->finish(code == kExitOk || code == kExitNotConverged);
     write_atomic(out_dir + "/summary.json", s.dump(2) + "\n");
+    if (complete) {   // a finished run needs no checkpoint
+      std::error_code ec;
+      std::filesystem::remove(ckpt_path, ec);
+    }
   } catch (const std::exception& e) {
     log->error("{}", e.what());
     return kExitIo;
@@ -283,12 +394,51 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
 }
 
 int run_main(int argc, char** argv) {
+  // drydem run --resume DIR [--run.max_time T] [--run.checkpoint_interval S] [--run.progress B]:
+  // the configuration saved in DIR/config.toml, the state in DIR/checkpoint.bin.
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a != "--resume" && a.rfind("--resume=", 0) != 0) continue;
+    std::string dir = a == "--resume" ? (i + 1 < argc ? argv[i + 1] : "") : a.substr(9);
+    if (dir.empty()) {
+      std::fprintf(stderr, "drydem run: error: --resume needs the folder of the interrupted run\n");
+      return kExitConfig;
+    }
+    std::vector<std::string> args{"drydem run", dir + "/config.toml", "--out", dir};
+    for (int k = 1; k < argc; ++k) {
+      if (k == i || (a == "--resume" && k == i + 1)) continue;
+      const std::string o = argv[k];
+      const bool allowed = o.rfind("--run.max_time", 0) == 0 || o.rfind("--run.checkpoint_interval", 0) == 0 ||
+                           o.rfind("--run.progress", 0) == 0;
+      if (!allowed && !(k > 1 && std::string(argv[k - 1]).rfind("--run.", 0) == 0 &&
+                        std::string(argv[k - 1]).find('=') == std::string::npos)) {
+        std::fprintf(stderr, "drydem run: error: --resume goes on with the configuration saved in %s/config.toml; "
+                             "only --run.max_time, --run.checkpoint_interval and --run.progress may change (got %s)\n",
+                     dir.c_str(), o.c_str());
+        return kExitConfig;
+      }
+      args.push_back(o);
+    }
+    if (!std::filesystem::exists(dir + "/config.toml") || !std::filesystem::exists(dir + "/checkpoint.bin")) {
+      std::fprintf(stderr, "drydem run: error: --resume %s: no config.toml and checkpoint.bin there (a run stopped "
+                           "by a signal or with run.checkpoint_interval leaves them)\n", dir.c_str());
+      return kExitConfig;
+    }
+    std::vector<char*> av;
+    for (auto& x : args) av.push_back(x.data());
+    Config cfg;
+    std::string out_dir, resolved;
+    const int code = parse_config_command("drydem run", "simulate the scene of a TOML config", int(av.size()),
+                                          av.data(), cfg, out_dir, resolved);
+    if (code >= 0) return code;
+    return simulate(cfg, resolved, dir, true);
+  }
   Config cfg;
   std::string out_dir = "drydem-out", resolved;
   const int code = parse_config_command("drydem run", "simulate the scene of a TOML config", argc, argv, cfg, out_dir,
                                         resolved);
   if (code >= 0) return code;
-  return simulate(cfg, resolved, out_dir);
+  return simulate(cfg, resolved, out_dir, false);
 }
 
 }  // namespace drydem

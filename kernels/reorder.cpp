@@ -52,6 +52,12 @@ ParticleView ParticleStore::view() const {
   return v;
 }
 
+std::vector<DeviceArray<Real>*> ParticleStore::real_fields() {
+  std::vector<DeviceArray<Real>*> v;
+  for_each_real([&](DeviceArray<Real>& a) { v.push_back(&a); });
+  return v;
+}
+
 void ParticleStore::push_all() {
   for_each_real([](DeviceArray<Real>& a) { a.push(); });
   id.push();
@@ -113,16 +119,17 @@ BodyView BodyStore::view() const {
   return v;
 }
 
+std::vector<DeviceArray<Real>*> BodyStore::real_fields() {
+  return {&x, &y, &z, &vx, &vy, &vz, &qw, &qx, &qy, &qz, &lx, &ly, &lz, &ix, &iy, &iz,
+          &inv_mass, &fx, &fy, &fz, &tx, &ty, &tz, &roll, &rmax};
+}
+
 void BodyStore::push_all() {
-  DeviceArray<Real>* all[] = {&x, &y, &z, &vx, &vy, &vz, &qw, &qx, &qy, &qz, &lx, &ly, &lz, &ix, &iy, &iz,
-                              &inv_mass, &fx, &fy, &fz, &tx, &ty, &tz, &roll, &rmax};
-  for (auto* a : all) a->push();
+  for (auto* a : real_fields()) a->push();
 }
 
 void BodyStore::pull_all() {
-  DeviceArray<Real>* all[] = {&x, &y, &z, &vx, &vy, &vz, &qw, &qx, &qy, &qz, &lx, &ly, &lz, &ix, &iy, &iz,
-                              &inv_mass, &fx, &fy, &fz, &tx, &ty, &tz, &roll, &rmax};
-  for (auto* a : all) a->pull();
+  for (auto* a : real_fields()) a->pull();
 }
 
 }  // namespace drydem

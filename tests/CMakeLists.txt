@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 find_package(Python3 COMPONENTS Interpreter)
 
 # One test binary per tier; each runs on the backend this build has (OFF or X86 in CI).
-foreach(t unit validation neighbors backend cli platelets start_config stability)
+foreach(t unit validation neighbors backend cli platelets start_config stability drying)
   add_executable(test_${t} test_${t}.cpp)
   target_link_libraries(test_${t} PRIVATE drydem_host GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_${t} PRIVATE
@@ -21,4 +21,11 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME Diagnostics.EqualARecomputationFromTheFrames
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_diagnostics.py
                    $<TARGET_FILE:drydem> ${CMAKE_CURRENT_BINARY_DIR}/diagnostics_check)
+endif()
+
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Checkpoint.InterruptedRunsResumeBitwise
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_resume.sh $<TARGET_FILE:drydem>
+                   ${CMAKE_CURRENT_BINARY_DIR}/resume_check)
+  set_tests_properties(Checkpoint.InterruptedRunsResumeBitwise PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 endif()

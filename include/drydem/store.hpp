@@ -1,5 +1,6 @@
 // drydem: the structure-of-arrays particle store and the views kernels receive.
 #pragma once
+#include <vector>
 #include <cstdint>
 #include "drydem/device_array.hpp"
 #include "drydem/types.hpp"
@@ -37,6 +38,8 @@ class ParticleStore {
   // Reorder every field by perm (new index -> old index), on the device.
   void reorder(const Index* perm_device);
   std::size_t bytes() const;
+  // Every Real field, in a fixed order (checkpoints).
+  std::vector<DeviceArray<Real>*> real_fields();
 
   DeviceArray<Real> x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz, roll;
   DeviceArray<Real> radius, inv_mass, inv_inertia, x0, y0, z0, wzx, wzy, wzz, ox, oy, oz;
@@ -77,6 +80,8 @@ class BodyStore {
   BodyView view() const;
   void push_all();
   void pull_all();
+  // Every Real field, in a fixed order (checkpoints).
+  std::vector<DeviceArray<Real>*> real_fields();
   DeviceArray<Real> x, y, z, vx, vy, vz, qw, qx, qy, qz, lx, ly, lz, ix, iy, iz, inv_mass, fx, fy, fz, tx, ty, tz,
       roll, rmax;
   DeviceArray<Index> member_start, members;

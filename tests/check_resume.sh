@@ -1,0 +1,99 @@
+#!/bin/bash
+# Checkpoints lose nothing: a run stopped by SIGTERM, one killed by SIGKILL after a periodic
+# checkpoint, and one whose checkpoint write fails, each resumed with `drydem run --resume`,
+# end bitwise equal to an uninterrupted run (tests/check_resume.py compares the outputs).
+# Usage: check_resume.sh DRYDEM WORKDIR
+set -u
+BIN=$1
+W=$2
+SRC=$(cd "$(dirname "$0")/.." && pwd)
+CFG="$SRC/configs/demo.toml"
+OPTS=(--run.max_time 4e-6 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
+fail() { echo "check_resume: FAIL: $*"; exit 1; }
+rm -rf "$W" && mkdir -p "$W" || exit 1
+
+# wait_for FILE: until it exists (at most 60 s)
+wait_for() { for _ in $(seq 600); do [ -e "$1" ] && return 0; sleep 0.1; done; return 1; }
+
+"$BIN" run "$CFG" --out "$W/a" "${OPTS[@]}" > "$W/a.log" 2>&1 || fail "the uninterrupted run failed"
+
+# SIGTERM: the run writes a checkpoint and stops with exit code 5.
+"$BIN" run "$CFG" --out "$W/b" "${OPTS[@]}" > "$W/b.log" 2>&1 &
+pid=$!
+wait_for "$W/b/run.log" || fail "run b did not start"
+sleep 1
+kill -TERM $pid
+wait $pid
+rc=$?
+[ $rc -eq 5 ] || fail "SIGTERM: exit code $rc, expected 5 (interrupted); the kill may have come too late"
+[ -f "$W/b/checkpoint.bin" ] || fail "SIGTERM: no checkpoint.bin"
+grep -q '"status": "interrupted"' "$W/b/summary.json" || fail "SIGTERM: summary.json does not say interrupted"
+"$BIN" run --resume "$W/b" > "$W/b2.log" 2>&1 || fail "resume after SIGTERM failed: $(tail -3 "$W/b2.log")"
+[ ! -e "$W/b/checkpoint.bin" ] || fail "a completed run left its checkpoint"
+/usr/bin/python3 "$SRC/tests/check_resume.py" "$W/a" "$W/b" || fail "SIGTERM + resume differs from the uninterrupted run"
+
+# SIGKILL gives no warning: the periodic checkpoint is what is left.
+"$BIN" run "$CFG" --out "$W/c" "${OPTS[@]}" --run.checkpoint_interval 0.5 > "$W/c.log" 2>&1 &
+pid=$!
+wait_for "$W/c/checkpoint.bin" || fail "run c wrote no periodic checkpoint"
+sleep 0.3
+kill -KILL $pid
+wait $pid 2> /dev/null
+"$BIN" run --resume "$W/c" > "$W/c2.log" 2>&1 || fail "resume after SIGKILL failed: $(tail -3 "$W/c2.log")"
+/usr/bin/python3 "$SRC/tests/check_resume.py" "$W/a" "$W/c" || fail "SIGKILL + resume differs from the uninterrupted run"
+
+# A checkpoint that cannot be written (its temporary name is taken by a folder): the run
+# stops with exit code 1 and a message, and the previous checkpoint still resumes.
+"$BIN" run "$CFG" --out "$W/d" "${OPTS[@]}" --run.checkpoint_interval 0.3 > "$W/d.log" 2>&1 &
+pid=$!
+wait_for "$W/d/checkpoint.bin" || fail "run d wrote no periodic checkpoint"
+until mkdir "$W/d/checkpoint.bin.tmp" 2> /dev/null; do sleep 0.01; done
+wait $pid
+rc=$?
+[ $rc -eq 1 ] || fail "unwritable checkpoint: exit code $rc, expected 1"
+grep -q "previous checkpoint .* is intact" "$W/d.log" || fail "unwritable checkpoint: no clear message: $(tail -2 "$W/d.log")"
+rmdir "$W/d/checkpoint.bin.tmp" 2> /dev/null
+"$BIN" run --resume "$W/d" > "$W/d2.log" 2>&1 || fail "resume from the intact checkpoint failed: $(tail -3 "$W/d2.log")"
+/usr/bin/python3 "$SRC/tests/check_resume.py" "$W/a" "$W/d" || fail "resume from the intact checkpoint differs"
+
+# Platelets: bodies, quaternions and their members resume bitwise too.
+cat > "$W/filament.toml" << 'TOML'
+[scene]
+kind = "filament"
+[filament]
+lz = 8e-6
+phi_platelets = 0.15
+phi_spheres = 0.2
+[box]
+lx = 8e-6
+ly = 8e-6
+[bridge]
+enabled = true
+[drying]
+enabled = true
+front_speed = 2.0
+[run]
+max_time = 4e-6
+threads = 2
+progress = false
+[output]
+frame_interval = 8e-7
+TOML
+"$BIN" run "$W/filament.toml" --out "$W/e" > "$W/e.log" 2>&1 || fail "the platelet run failed"
+"$BIN" run "$W/filament.toml" --out "$W/f" > "$W/f.log" 2>&1 &
+pid=$!
+wait_for "$W/f/run.log" || fail "run f did not start"
+sleep 1.5
+kill -TERM $pid
+wait $pid
+rc=$?
+[ $rc -eq 5 ] || fail "platelets, SIGTERM: exit code $rc, expected 5; the kill may have come too late"
+"$BIN" run --resume "$W/f" > "$W/f2.log" 2>&1 || fail "platelets: resume failed: $(tail -3 "$W/f2.log")"
+/usr/bin/python3 "$SRC/tests/check_resume.py" "$W/e" "$W/f" || fail "platelets: SIGTERM + resume differs"
+
+# Resuming what is not there, or with a changed configuration, is refused (exit 2).
+"$BIN" run --resume "$W/nothing" > /dev/null 2>&1
+[ $? -eq 2 ] || fail "--resume of a missing folder: expected exit code 2"
+"$BIN" run --resume "$W/a" --material.friction 0.5 > /dev/null 2>&1
+[ $? -eq 2 ] || fail "--resume with a changed key: expected exit code 2"
+echo "check_resume: SIGTERM, SIGKILL, a failed checkpoint write and a platelet run all resume bitwise"

@@ -1,0 +1,137 @@
+// The drying run (MODEL.md section 5): the front's position in time, the switch of drag and
+// bridges when it passes a particle, and a small drying run that shrinks.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include "engine.hpp"
+#include "test_util.hpp"
+
+using namespace drydem;
+using namespace drydem::test;
+
+namespace {
+constexpr bool kDouble = sizeof(Real) == 8;
+}
+
+TEST(DryingFront, MovesDownAtItsSpeedAndStopsAtThePlate) {
+  Config c = bare();
+  c.drying = true;
+  c.front_start = 3e-6;
+  c.front_speed = 1.0;
+  c.dt_fixed = 1e-9;
+  Scene s;
+  add(s, 5e-6, 5e-6, 1e-6);
+  Engine e(c, s);
+  EXPECT_EQ(e.front_z(), 3e-6);
+  for (int k = 1; k <= 5000; ++k) {
+    e.step();
+    const double want = std::max(0.0, 3e-6 - 1.0 * e.time());
+    ASSERT_NEAR(e.front_z(), want, 1e-20) << "step " << k;
+  }
+  EXPECT_EQ(e.front_z(), 0.0);   // at the plate after 3 us, and it stays there
+  // Without drying.front_start, the front starts at the top of the particles.
+  c.front_start = -1;
+  Engine top(c, s);
+  EXPECT_DOUBLE_EQ(top.front_z(), 1e-6 + kR);
+}
+
+TEST(DryingFront, DragSwitchesFromWaterToAirWhenTheFrontPassesAParticle) {
+  // One sphere moving along x at z0; the front passes it at t_pass. Its speed decays with
+  // the water's relaxation time m / (6 pi eta_w R) before, with the air's after.
+  Config c = bare();
+  c.drag = true;
+  c.drying = true;
+  const double z0 = 2e-6, t_pass = 1e-7;
+  c.front_speed = 1.0;
+  c.front_start = z0 + c.front_speed * t_pass;
+  c.dt_fixed = 1e-10;
+  Scene s;
+  add(s, 5e-6, 5e-6, z0, 1e-3, 0, 0);
+  Engine e(c, s);
+  const double m = sphere_mass();
+  const double tw = m / (6 * kPi * c.viscosity_water * kR), ta = m / (6 * kPi * c.viscosity_air * kR);
+  for (int k = 0; k < 800; ++k) e.step();   // 0.8 t_pass: still wet
+  EXPECT_NEAR(e.snapshot().vx[0] / (1e-3 * std::exp(-e.time() / tw)), 1.0, 1e-6);
+  for (int k = 0; k < 2200; ++k) e.step();   // to 3 t_pass: dried at t_pass
+  const double want = 1e-3 * std::exp(-t_pass / tw) * std::exp(-(e.time() - t_pass) / ta);
+  // The switch happens at the step that first sees the particle above the front: within
+  // one step (dt / tau_w = 2e-3) of t_pass.
+  EXPECT_NEAR(e.snapshot().vx[0] / want, 1.0, 5e-3);
+  // Had it stayed wet, it would be e^(-2 t_pass / tau_w) ~ 0.03 times slower.
+  EXPECT_GT(e.snapshot().vx[0], 10 * 1e-3 * std::exp(-e.time() / tw));
+}
+
+TEST(DryingFront, BridgesActOnlyOnceBothParticlesAreAboveTheFront) {
+  // Two spheres side by side within a bridge's reach, and a third below them. The front
+  // passes the pair at t_pass; the bridge between them acts from then on, and never between
+  // a dried sphere and the wet one below.
+  Config c = bare();
+  c.bridge_enabled = true;
+  c.drying = true;
+  const double z0 = 2e-6, t_pass = 1e-8;
+  c.front_speed = 1.0;
+  c.front_start = z0 + c.front_speed * t_pass;
+  c.dt_fixed = 1e-10;
+  Scene s;
+  add(s, 5e-6, 5e-6, z0);
+  add(s, 5e-6 + 2 * kR + 2e-8, 5e-6, z0);
+  add(s, 5e-6, 5e-6, z0 - 2 * kR - 2e-8);   // wet until the front is 0.52 um lower
+  Engine e(c, s);
+  for (int k = 0; k < 99; ++k) {
+    e.step();
+    const Snapshot q = e.snapshot();
+    ASSERT_EQ(q.fx[0], 0.0) << "a bridge before the front passed, t = " << e.time();
+    ASSERT_EQ(q.fz[0], 0.0);
+  }
+  for (int k = 0; k < 5; ++k) e.step();   // now above the front
+  const Snapshot q = e.snapshot();
+  EXPECT_GT(q.fx[0], 0.0) << "pulled towards its neighbour";
+  EXPECT_EQ(q.fx[1], -q.fx[0]);
+  EXPECT_EQ(q.fz[0], 0.0) << "no bridge to the wet sphere below";
+  EXPECT_EQ(q.fz[2], 0.0);
+}
+
+TEST(DryingRun, ASmallDryingRunShrinksAndItsSummaryIsConsistent) {
+  // Six layers of 8 x 8 spheres, touching in plane, 0.1 um apart between layers, dried by a
+  // fast front (50 m/s) with E = 1e8 Pa: the bridges pull the layers together. (With a slow
+  // front, a dried crust bounces off the water-damped wet spheres below and rises; see
+  // docs/model.md, "the dried crust lifts off".)
+  namespace fs = std::filesystem;
+  const fs::path d = fs::temp_directory_path() / ("drydem-test-dry-" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  const double R = 0.25e-6, a = 2 * R * 1.001, dz = 2 * R + 0.1e-6;
+  {
+    std::ofstream csv(d / "layers.csv");
+    csv << "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n";
+    csv.precision(17);
+    int id = 0;
+    for (int l = 0; l < 6; ++l)
+      for (int j = 0; j < 8; ++j)
+        for (int i = 0; i < 8; ++i)
+          csv << id++ << ",-1," << (i + 0.5) * a << ',' << (j + 0.5) * a << ',' << R * 1.001 + l * dz
+              << ",0,0,0,0,0,0," << R << '\n';
+  }
+  const std::string cmd = binary_path() + " run " + std::string(DRYDEM_SOURCE_DIR) + "/configs/demo.toml" +
+                          " --scene.kind file --scene.file " + (d / "layers.csv").string() + " --box.lx " +
+                          std::to_string(8 * a) + " --box.ly " + std::to_string(8 * a) +
+                          " --material.youngs_modulus 1e8 --drying.front_speed 50 --run.max_time 2e-6"
+                          " --run.progress false --out " + (d / "run").string() + " > /dev/null 2>&1";
+  const int st = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << cmd;
+  const auto j = nlohmann::json::parse(std::ifstream(d / "run" / "summary.json"));
+  const auto& dg = j["diagnostics"];
+  const double S = dg["shrinkage"].get<double>(), dphi = dg["delta_phi"].get<double>();
+  EXPECT_GT(S, 0.05) << "the filament shrinks";
+  EXPECT_GT(dphi, 0.02) << "and gets denser";
+  // S and phi from the same heights: phi H is the solid volume over the area at both ends.
+  const double h0 = dg["height_start_m"].get<double>(), h1 = dg["height_end_m"].get<double>();
+  EXPECT_NEAR(S, (h0 - h1) / h0, 1e-12);
+  EXPECT_NEAR(dg["phi_end"].get<double>() * h1, dg["phi_start"].get<double>() * h0, 1e-12 * h0);
+  EXPECT_EQ(j["status"], "completed");
+  fs::remove_all(d);
+}

@@ -66,7 +66,9 @@ double DryingDiagnostics::top_surface(std::vector<double> tops) {
 
 void DryingDiagnostics::measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height) {
   auto& st = e.store();
+  // Both: a reorder permutes every field on the device, radius included.
   st.z.pull();
+  st.radius.pull();
   std::vector<double> tops(e.size());
   for (Index i = 0; i < e.size(); ++i) tops[i] = double(st.z[i]) + double(st.radius[i]);
   height = top_surface(std::move(tops));

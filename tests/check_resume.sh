@@ -7,7 +7,7 @@ set -u
 BIN=$1
 W=$2
 SRC=$(cd "$(dirname "$0")/.." && pwd)
-CFG="$SRC/configs/demo.toml"
+CFG="$SRC/configs/spheres.toml"
 OPTS=(--run.max_time 4e-6 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
 fail() { echo "check_resume: FAIL: $*"; exit 1; }
 rm -rf "$W" && mkdir -p "$W" || exit 1

@@ -55,7 +55,8 @@ TEST(DryingFront, DragSwitchesFromWaterToAirWhenTheFrontPassesAParticle) {
   const double m = sphere_mass();
   const double tw = m / (6 * kPi * c.viscosity_water * kR), ta = m / (6 * kPi * c.viscosity_air * kR);
   for (int k = 0; k < 800; ++k) e.step();   // 0.8 t_pass: still wet
-  EXPECT_NEAR(e.snapshot().vx[0] / (1e-3 * std::exp(-e.time() / tw)), 1.0, 1e-6);
+  // 800 factors e^(-dt/tau) rounded in the build's precision.
+  EXPECT_NEAR(e.snapshot().vx[0] / (1e-3 * std::exp(-e.time() / tw)), 1.0, kDouble ? 1e-6 : 3e-4);
   for (int k = 0; k < 2200; ++k) e.step();   // to 3 t_pass: dried at t_pass
   const double want = 1e-3 * std::exp(-t_pass / tw) * std::exp(-(e.time() - t_pass) / ta);
   // The switch happens at the step that first sees the particle above the front: within
@@ -116,7 +117,7 @@ TEST(DryingRun, ASmallDryingRunShrinksAndItsSummaryIsConsistent) {
           csv << id++ << ",-1," << (i + 0.5) * a << ',' << (j + 0.5) * a << ',' << R * 1.001 + l * dz
               << ",0,0,0,0,0,0," << R << '\n';
   }
-  const std::string cmd = binary_path() + " run " + std::string(DRYDEM_SOURCE_DIR) + "/configs/demo.toml" +
+  const std::string cmd = binary_path() + " run " + std::string(DRYDEM_SOURCE_DIR) + "/configs/spheres.toml" +
                           " --scene.kind file --scene.file " + (d / "layers.csv").string() + " --box.lx " +
                           std::to_string(8 * a) + " --box.ly " + std::to_string(8 * a) +
                           " --material.youngs_modulus 1e8 --drying.front_speed 50 --run.max_time 2e-6"

@@ -110,7 +110,8 @@ add_library(drydem_host STATIC
   host/output.cpp
   host/run.cpp
   host/info.cpp
-  host/build_scene.cpp)
+  host/build_scene.cpp
+  host/sweep.cpp)
 set_source_files_properties(host/run.cpp PROPERTIES COMPILE_OPTIONS "-Wno-unused-label")
 target_include_directories(drydem_host PUBLIC host ${HDF5_INCLUDE_DIRS})
 target_link_libraries(drydem_host PUBLIC drydem_core Eigen3::Eigen CLI11::CLI11

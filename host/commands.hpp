@@ -2,6 +2,10 @@
 #pragma once
 #include <string>
 
+namespace CLI {
+class App;
+}
+
 namespace drydem {
 
 // Exit codes of every command (docs/output.md).
@@ -12,15 +16,20 @@ enum ExitCode : int {
   kExitNonFinite = 3,   // the state stopped being finite; last good frame kept
   kExitNotConverged = 4,  // run.stop_speed was set and not reached by run.max_time / max_steps
   kExitInterrupted = 5,   // SIGINT or SIGTERM: a checkpoint was written; drydem run --resume DIR goes on
+  kExitSweepFailures = 6, // drydem sweep: some runs failed (listed, and marked in sweep.json)
 };
 
 int run_main(int argc, char** argv);
+int sweep_main(int argc, char** argv);
 int build_scene_main(int argc, char** argv);
 // Shared by run and build-scene: -1 to go on, else the exit code.
 struct Config;
 int parse_config_command(const char* name, const char* what, int argc, char** argv, Config& cfg,
                          std::string& out_dir, std::string& resolved);
 int info_main(int argc, char** argv);
+// Parses a command with no configuration keys (info, sweep): -1 to go on, else its exit code
+// (help printed, or the error reported as "NAME: error: ...").
+int parse_plain_command(CLI::App& app, int argc, char** argv, const char* name);
 // Number of offload devices the OpenMP runtime sees (kernels/device_memory.cpp).
 int offload_device_count();
 

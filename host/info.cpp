@@ -15,15 +15,7 @@ int info_main(int argc, char** argv) {
   bool json = false;
   app.add_option("--scene", scene, "a run config: list the force terms and kernels it will use")->check(CLI::ExistingFile);
   app.add_flag("--json", json, "print JSON");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::printf("%s", app.help().c_str());
-    return kExitOk;
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "drydem info: error: %s\n", e.what());
-    return kExitConfig;
-  }
+  if (const int code = parse_plain_command(app, argc, argv, "drydem info"); code >= 0) return code;
   nlohmann::json j;
   j["version"] = DRYDEM_VERSION;
   j["backend"] = DRYDEM_BACKEND_NAME;

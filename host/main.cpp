@@ -9,6 +9,8 @@ void usage(std::FILE* f) {
                "drydem %s: discrete element simulation of drying ceramic filaments\n\n"
                "usage:\n"
                "  drydem run CONFIG.toml [--out DIR] [--section.key VALUE ...]\n"
+               "  drydem run --resume DIR [--run.max_time T]\n"
+               "  drydem sweep SWEEP.toml [--out DIR] [--jobs N] [--scripts-only]\n"
                "  drydem build-scene CONFIG.toml [--out DIR] [--section.key VALUE ...]\n"
                "  drydem info [--scene CONFIG.toml] [--json]\n\n"
                "`drydem run --help` lists every configuration key with its unit and default.\n",
@@ -25,6 +27,7 @@ int main(int argc, char** argv) {
   if (!std::strcmp(cmd, "run")) return drydem::run_main(argc - 1, argv + 1);
   if (!std::strcmp(cmd, "info")) return drydem::info_main(argc - 1, argv + 1);
   if (!std::strcmp(cmd, "build-scene")) return drydem::build_scene_main(argc - 1, argv + 1);
+  if (!std::strcmp(cmd, "sweep")) return drydem::sweep_main(argc - 1, argv + 1);
   if (!std::strcmp(cmd, "--help") || !std::strcmp(cmd, "-h") || !std::strcmp(cmd, "help")) {
     usage(stdout);
     return drydem::kExitOk;

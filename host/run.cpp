@@ -89,6 +89,11 @@ std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const Run
 
 int simulate(const Config& cfg, const std::string& resolved, const std::string& out_dir, bool resume) {
   if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
+  // From the start: a signal while the scene is built stops the run at its first step, with
+  // a checkpoint.
+  g_signal = 0;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   const std::string ckpt_path = out_dir + "/checkpoint.bin";
   std::unique_ptr<Engine> eng;
   std::unique_ptr<BlobReader> ck;
@@ -170,9 +175,6 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
               DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
               omp_get_max_threads(), E.features().friction, E.features().rolling, E.features().bridges,
               E.features().wall, E.features().gravity, E.features().drag);
-  g_signal = 0;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   const bool tty = cfg.progress && isatty(2);
   const auto t0 = Clock::now();
   auto last_progress = t0, last_log = t0, last_ckpt = t0;
@@ -390,6 +392,19 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
   }
   cfg.config_file = app.get_config_ptr()->as<std::string>();
   resolved = resolved_toml(app);
+  return -1;
+}
+
+int parse_plain_command(CLI::App& app, int argc, char** argv, const char* name) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::printf("%s", app.help().c_str());
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", name, e.what());
+    return kExitConfig;
+  }
   return -1;
 }
 

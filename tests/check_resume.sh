@@ -10,6 +10,7 @@ SRC=$(cd "$(dirname "$0")/.." && pwd)
 CFG="$SRC/configs/spheres.toml"
 OPTS=(--run.max_time 4e-6 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
 fail() { echo "check_resume: FAIL: $*"; exit 1; }
+umount "$W/full" 2> /dev/null
 rm -rf "$W" && mkdir -p "$W" || exit 1
 
 # wait_for FILE: until it exists (at most 60 s)
@@ -28,6 +29,7 @@ rc=$?
 [ $rc -eq 5 ] || fail "SIGTERM: exit code $rc, expected 5 (interrupted); the kill may have come too late"
 [ -f "$W/b/checkpoint.bin" ] || fail "SIGTERM: no checkpoint.bin"
 grep -q '"status": "interrupted"' "$W/b/summary.json" || fail "SIGTERM: summary.json does not say interrupted"
+ck_bytes=$(stat -c %s "$W/b/checkpoint.bin")
 "$BIN" run --resume "$W/b" > "$W/b2.log" 2>&1 || fail "resume after SIGTERM failed: $(tail -3 "$W/b2.log")"
 [ ! -e "$W/b/checkpoint.bin" ] || fail "a completed run left its checkpoint"
 /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/a" "$W/b" || fail "SIGTERM + resume differs from the uninterrupted run"
@@ -55,6 +57,28 @@ grep -q "previous checkpoint .* is intact" "$W/d.log" || fail "unwritable checkp
 rmdir "$W/d/checkpoint.bin.tmp" 2> /dev/null
 "$BIN" run --resume "$W/d" > "$W/d2.log" 2>&1 || fail "resume from the intact checkpoint failed: $(tail -3 "$W/d2.log")"
 /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/a" "$W/d" || fail "resume from the intact checkpoint differs"
+
+# A full disk: a tmpfs with room for one checkpoint (1.5 of its size, plus 200 kB for
+# run.h5 with its first frame), where mounting is allowed. The second checkpoint does not fit:
+# the run stops with exit code 1 and "No space left on device", and the first checkpoint is
+# whole and resumes bitwise (against an uninterrupted run with the same two frames).
+GOPTS=(--run.max_time 4e-6 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
+if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) / 1024 ))k tmpfs "$W/full" 2> /dev/null; then
+  umount "$W/full"
+  "$BIN" run "$CFG" --out "$W/ga" "${GOPTS[@]}" > "$W/ga.log" 2>&1 || fail "full disk: the reference run failed"
+  mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) / 1024 ))k tmpfs "$W/full" || fail "full disk: mount failed"
+  "$BIN" run "$CFG" --out "$W/full/g" "${GOPTS[@]}" > "$W/g.log" 2>&1
+  rc=$?
+  cp -r "$W/full/g" "$W/g"
+  umount "$W/full"
+  [ $rc -eq 1 ] || fail "full disk: exit code $rc, expected 1"
+  grep -q "No space left on device; the previous checkpoint .* is intact" "$W/g.log" ||
+    fail "full disk: no clear message: $(tail -2 "$W/g.log")"
+  "$BIN" run --resume "$W/g" > "$W/g2.log" 2>&1 || fail "full disk: resume failed: $(tail -3 "$W/g2.log")"
+  /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/ga" "$W/g" || fail "full disk: resume differs"
+else
+  echo "check_resume: no tmpfs mount here; the full-disk case is skipped"
+fi
 
 # Platelets: bodies, quaternions and their members resume bitwise too.
 cat > "$W/filament.toml" << 'TOML'
@@ -96,4 +120,4 @@ rc=$?
 [ $? -eq 2 ] || fail "--resume of a missing folder: expected exit code 2"
 "$BIN" run --resume "$W/a" --material.friction 0.5 > /dev/null 2>&1
 [ $? -eq 2 ] || fail "--resume with a changed key: expected exit code 2"
-echo "check_resume: SIGTERM, SIGKILL, a failed checkpoint write and a platelet run all resume bitwise"
+echo "check_resume: SIGTERM, SIGKILL, a failed checkpoint write, a full disk (where tmpfs mounts) and a platelet run all resume bitwise"

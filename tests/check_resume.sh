@@ -16,17 +16,25 @@ rm -rf "$W" && mkdir -p "$W" || exit 1
 # wait_for FILE: until it exists (at most 60 s)
 wait_for() { for _ in $(seq 600); do [ -e "$1" ] && return 0; sleep 0.1; done; return 1; }
 
+# sigterm_run WHAT DIR SECONDS ARGS...: starts `drydem run ARGS --out DIR`, sends SIGTERM
+# SECONDS after it has started, and expects exit code 5 (a checkpoint written).
+sigterm_run() {
+  local what=$1 dir=$2 after=$3
+  shift 3
+  "$BIN" run "$@" --out "$dir" > "$dir.log" 2>&1 &
+  local pid=$!
+  wait_for "$dir/run.log" || fail "$what: the run did not start"
+  sleep "$after"
+  kill -TERM $pid
+  wait $pid
+  local rc=$?
+  [ $rc -eq 5 ] || fail "$what: exit code $rc, expected 5 (interrupted); the kill may have come too late"
+}
+
 "$BIN" run "$CFG" --out "$W/a" "${OPTS[@]}" > "$W/a.log" 2>&1 || fail "the uninterrupted run failed"
 
 # SIGTERM: the run writes a checkpoint and stops with exit code 5.
-"$BIN" run "$CFG" --out "$W/b" "${OPTS[@]}" > "$W/b.log" 2>&1 &
-pid=$!
-wait_for "$W/b/run.log" || fail "run b did not start"
-sleep 1
-kill -TERM $pid
-wait $pid
-rc=$?
-[ $rc -eq 5 ] || fail "SIGTERM: exit code $rc, expected 5 (interrupted); the kill may have come too late"
+sigterm_run SIGTERM "$W/b" 1 "$CFG" "${OPTS[@]}"
 [ -f "$W/b/checkpoint.bin" ] || fail "SIGTERM: no checkpoint.bin"
 grep -q '"status": "interrupted"' "$W/b/summary.json" || fail "SIGTERM: summary.json does not say interrupted"
 ck_bytes=$(stat -c %s "$W/b/checkpoint.bin")
@@ -104,14 +112,7 @@ progress = false
 frame_interval = 8e-7
 TOML
 "$BIN" run "$W/filament.toml" --out "$W/e" > "$W/e.log" 2>&1 || fail "the platelet run failed"
-"$BIN" run "$W/filament.toml" --out "$W/f" > "$W/f.log" 2>&1 &
-pid=$!
-wait_for "$W/f/run.log" || fail "run f did not start"
-sleep 1.5
-kill -TERM $pid
-wait $pid
-rc=$?
-[ $rc -eq 5 ] || fail "platelets, SIGTERM: exit code $rc, expected 5; the kill may have come too late"
+sigterm_run "platelets, SIGTERM" "$W/f" 1.5 "$W/filament.toml"
 "$BIN" run --resume "$W/f" > "$W/f2.log" 2>&1 || fail "platelets: resume failed: $(tail -3 "$W/f2.log")"
 /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/e" "$W/f" || fail "platelets: SIGTERM + resume differs"
 

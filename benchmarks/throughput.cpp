@@ -50,6 +50,7 @@ struct Workload {
   long long keep = 0;   // > 0: cut at the height that keeps this many particles of one tile
   int default_steps = 500;
   int composition = 0;  // 1: the paper's 20 % platelets + 30 % spheres; 2: the same particles all free
+  int terms = 0;        // the peer's pair terms; 1: Hertz and damping only; 2: every term (bridges in air, drag)
 };
 
 const std::vector<Workload>& workloads() {
@@ -62,6 +63,10 @@ const std::vector<Workload>& workloads() {
       {"dense-1e7", 20, 25, 0, 20},    // 9.86e6: GPU memory, ~20 GB
       {"platelets", 1, 1, 0, 500, 1},
       {"platelets-as-spheres", 1, 1, 0, 500, 2},
+      // The peer's particles with the cheapest kernel a scene can need, and with every term:
+      // their ratio is what running only what a scene needs saves.
+      {"peer-minimal", 1, 1, 0, 500, 0, 1},
+      {"peer-full", 1, 1, 0, 500, 0, 2},
   };
   return w;
 }
@@ -206,6 +211,14 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   cfg.tile_x = w.tile_x;
   cfg.tile_y = w.tile_y;
   if (w.keep > 0) cfg.max_z = cut_height(drydem::read_scene_csv(data), w.keep);
+  if (w.terms == 1) {   // no friction, no rolling: the Hertz + damping variant
+    cfg.friction = 0;
+    cfg.rolling_friction = 0;
+  } else if (w.terms == 2) {   // everything: bridges between dried (air) particles, drag
+    cfg.bridge_enabled = true;
+    cfg.medium = "air";
+    cfg.drag = true;
+  }
   drydem::validate(cfg);
   // make_scene offsets the tiles by cfg.lx/cfg.ly: build with the base box, then give the
   // engine the tiled box.
@@ -227,6 +240,15 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   std::fprintf(stderr, "throughput: %s: %lld particles, %d threads, built in %.2f s\n", w.name.c_str(), n,
                omp_get_max_threads(), construct_s);
 
+  {
+    // The force pass alone at the start state (no motion, no rebuild), the same positions
+    // for every variant: what the kernel variant costs, apart from how the scene moves.
+    const int evals = 50;
+    const auto f0 = Clock::now();
+    for (int k = 0; k < evals; ++k) eng.compute_forces();
+    const double fs = std::chrono::duration<double>(Clock::now() - f0).count();
+    r["force_pass_particles_per_s"] = fs > 0 ? double(n) * evals / fs : 0.0;
+  }
   const auto tw = Clock::now();
   for (int k = 0; k < warmup; ++k) eng.step();
   const double warmup_s = std::chrono::duration<double>(Clock::now() - tw).count();
@@ -327,6 +349,19 @@ int main(int argc, char** argv) {
       code = 1;
     }
   }
+  // Both kernel variants measured: the gain of running only what the scene needs, for the
+  // force pass alone and for whole steps (which also differ in how the scene moves: with
+  // bridges in air the spheres snap together and the list is rebuilt at every step).
+  const json* lo = nullptr;
+  const json* hi = nullptr;
+  for (const auto& r : out["results"]) {
+    if (r.value("scene", "") == "peer-minimal" && r.contains("particle_steps_per_s")) lo = &r;
+    if (r.value("scene", "") == "peer-full" && r.contains("particle_steps_per_s")) hi = &r;
+  }
+  if (lo && hi)
+    out["kernel_gain_minimal_over_full"] = {
+        {"force_pass", (*lo)["force_pass_particles_per_s"].get<double>() / (*hi)["force_pass_particles_per_s"].get<double>()},
+        {"steps", (*lo)["particle_steps_per_s"].get<double>() / (*hi)["particle_steps_per_s"].get<double>()}};
   const std::string text = out.dump(2);
   std::cout << text << std::endl;
   if (!json_file.empty()) {

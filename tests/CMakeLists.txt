@@ -29,3 +29,10 @@ if(EXISTS /usr/bin/python3)
                    ${CMAKE_CURRENT_BINARY_DIR}/resume_check)
   set_tests_properties(Checkpoint.InterruptedRunsResumeBitwise PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 endif()
+
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Report.AggregatesASweepIntoTheFiguresAndItsNumbers
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_report.sh $<TARGET_FILE:drydem>
+                   ${CMAKE_CURRENT_BINARY_DIR}/report_check)
+  set_tests_properties(Report.AggregatesASweepIntoTheFiguresAndItsNumbers PROPERTIES TIMEOUT 300)
+endif()

@@ -25,7 +25,7 @@ int build_scene_main(int argc, char** argv);
 // Shared by run and build-scene: -1 to go on, else the exit code.
 struct Config;
 int parse_config_command(const char* name, const char* what, int argc, char** argv, Config& cfg,
-                         std::string& out_dir, std::string& resolved);
+                         std::string& out_dir, std::string& resolved, std::string* error = nullptr);
 int info_main(int argc, char** argv);
 // Parses a command with no configuration keys (info, sweep): -1 to go on, else its exit code
 // (help printed, or the error reported as "NAME: error: ...").

@@ -197,13 +197,13 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
   // bound where the run stops on convergence).
   auto progress_text = [&](double wall) {
-    const double frac = E.time() / cfg.max_time, done_frac = frac > 0 ? frac : 0;
+    const double frac = E.time() / cfg.max_time;
     const double rate = (E.steps() - steps0) / std::max(wall, 1e-9);
     const double sim_rate = (E.time() - time0) / std::max(wall, 1e-9);
     const double left = sim_rate > 0 ? (cfg.max_time - E.time()) / sim_rate : 0;
     char b[320];
     std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s left",
-                  E.time(), cfg.max_time, 100 * done_frac,
+                  E.time(), cfg.max_time, 100 * frac,
                   cfg.drying ? fmt::format("{:.4g} m", E.front_z()).c_str() : "off", E.steps(), rate, rate * n,
                   left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
     return std::string(b);
@@ -357,9 +357,10 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
 }  // namespace
 
 // Parses `NAME CONFIG.toml [--out DIR] [--section.key V ...]`; returns -1 when the command
-// should go on, else its exit code (help printed, or an error reported).
+// should go on, else its exit code (help printed, or an error reported: on stderr, or into
+// *error when given).
 int parse_config_command(const char* name, const char* what, int argc, char** argv, Config& cfg,
-                         std::string& out_dir, std::string& resolved) {
+                         std::string& out_dir, std::string& resolved, std::string* error) {
   CLI::App app{std::string(name) + ": " + what + "; every key is also --section.key", name};
   app.set_config("--config", "", "TOML configuration file (may be given as the first argument)", true);
   app.add_option("--out", out_dir, "output folder")->capture_default_str();
@@ -367,6 +368,11 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
   const auto args = with_config_flag(argc, argv);
   std::vector<const char*> av{name};
   for (const auto& a : args) av.push_back(a.c_str());
+  auto refuse = [&](const std::string& m) {
+    if (error) *error = m;
+    else std::fprintf(stderr, "%s: error: %s\n", name, m.c_str());
+    return kExitConfig;
+  };
   try {
     app.parse(static_cast<int>(av.size()), av.data());
   } catch (const CLI::CallForHelp&) {
@@ -375,20 +381,15 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
   } catch (const CLI::ExtrasError&) {
     std::string extra;
     for (const auto& a : app.remaining()) extra += " " + a;
-    std::fprintf(stderr, "%s: error: unknown option or argument:%s (%s --help lists the keys)\n", name, extra.c_str(),
-                 name);
-    return kExitConfig;
+    return refuse("unknown option or argument:" + extra + " (" + name + " --help lists the keys)");
   } catch (const CLI::ParseError& e) {
     std::string cfgname;
     for (std::size_t i = 0; i + 1 < args.size(); ++i)
       if (args[i] == "--config") cfgname = args[i + 1];
-    if (cfgname.empty()) {
-      std::fprintf(stderr, "%s: error: a configuration file is needed: %s CONFIG.toml [--out DIR] [--section.key V ...]\n",
-                   name, name);
-      return kExitConfig;
-    }
-    std::fprintf(stderr, "%s: error: %s\n", name, explain(e, cfgname).c_str());
-    return kExitConfig;
+    if (cfgname.empty())
+      return refuse(std::string("a configuration file is needed: ") + name +
+                    " CONFIG.toml [--out DIR] [--section.key V ...]");
+    return refuse(explain(e, cfgname));
   }
   cfg.config_file = app.get_config_ptr()->as<std::string>();
   resolved = resolved_toml(app);

@@ -242,31 +242,17 @@ int sweep_main(int argc, char** argv) {
     std::vector<char*> av;
     for (auto& x : a) av.push_back(x.data());
     Config cfg;
-    std::string unused, resolved;
-    // The parser reports an error on stderr; capture it as the run's message.
-    fflush(stderr);
-    const int saved = dup(2);
-    const std::string errfile = abs_out + "/.resolve-error";
-    FILE* ef = std::fopen(errfile.c_str(), "w");
-    if (ef) dup2(fileno(ef), 2);
+    std::string unused, resolved, err;
     int code = parse_config_command("drydem run", "simulate the scene of a TOML config", int(av.size()), av.data(),
-                                    cfg, unused, resolved);
+                                    cfg, unused, resolved, &err);
     if (code < 0) {
       try {
         validate(cfg);
       } catch (const ConfigError& e) {
-        std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+        err = e.what();
         code = kExitConfig;
       }
     }
-    fflush(stderr);
-    if (ef) std::fclose(ef);
-    dup2(saved, 2);
-    close(saved);
-    std::ifstream errin(errfile);
-    std::string err((std::istreambuf_iterator<char>(errin)), std::istreambuf_iterator<char>());
-    fs::remove(errfile, ec);
-    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
     // max_phi_total bounds a composition grid: denser ones, and the empty one, are left out.
     const double phi = cfg.phi_platelets + cfg.phi_spheres;
     if (code < 0 && spec.max_phi_total > 0 && (phi > spec.max_phi_total + 1e-9 || phi <= 0)) {
@@ -280,7 +266,7 @@ int sweep_main(int argc, char** argv) {
         return kExitConfig;
       }
       r.status = "failed";
-      r.message = err.empty() ? "the configuration was refused" : err;
+      r.message = "drydem run: error: " + (err.empty() ? std::string("the configuration was refused") : err);
       r.exit_code = code;
     }
     fs::create_directories(r.dir, ec);

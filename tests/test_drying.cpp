@@ -15,7 +15,18 @@ using namespace drydem::test;
 
 namespace {
 constexpr bool kDouble = sizeof(Real) == 8;
+
+// Drying on, a front at 1 m/s that passes height z0 at t_pass, a fixed step of 0.1 ns; every
+// other term off.
+Config front_passing(double z0, double t_pass) {
+  Config c = bare();
+  c.drying = true;
+  c.front_speed = 1.0;
+  c.front_start = z0 + c.front_speed * t_pass;
+  c.dt_fixed = 1e-10;
+  return c;
 }
+}  // namespace
 
 TEST(DryingFront, MovesDownAtItsSpeedAndStopsAtThePlate) {
   Config c = bare();
@@ -42,13 +53,9 @@ TEST(DryingFront, MovesDownAtItsSpeedAndStopsAtThePlate) {
 TEST(DryingFront, DragSwitchesFromWaterToAirWhenTheFrontPassesAParticle) {
   // One sphere moving along x at z0; the front passes it at t_pass. Its speed decays with
   // the water's relaxation time m / (6 pi eta_w R) before, with the air's after.
-  Config c = bare();
-  c.drag = true;
-  c.drying = true;
   const double z0 = 2e-6, t_pass = 1e-7;
-  c.front_speed = 1.0;
-  c.front_start = z0 + c.front_speed * t_pass;
-  c.dt_fixed = 1e-10;
+  Config c = front_passing(z0, t_pass);
+  c.drag = true;
   Scene s;
   add(s, 5e-6, 5e-6, z0, 1e-3, 0, 0);
   Engine e(c, s);
@@ -70,13 +77,9 @@ TEST(DryingFront, BridgesActOnlyOnceBothParticlesAreAboveTheFront) {
   // Two spheres side by side within a bridge's reach, and a third below them. The front
   // passes the pair at t_pass; the bridge between them acts from then on, and never between
   // a dried sphere and the wet one below.
-  Config c = bare();
-  c.bridge_enabled = true;
-  c.drying = true;
   const double z0 = 2e-6, t_pass = 1e-8;
-  c.front_speed = 1.0;
-  c.front_start = z0 + c.front_speed * t_pass;
-  c.dt_fixed = 1e-10;
+  Config c = front_passing(z0, t_pass);
+  c.bridge_enabled = true;
   Scene s;
   add(s, 5e-6, 5e-6, z0);
   add(s, 5e-6 + 2 * kR + 2e-8, 5e-6, z0);

@@ -105,6 +105,9 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--bridge.contact_angle", c.contact_angle, "contact angle theta_s, rad")
       ->check(number_check("in [0, pi/2]", [](double v) { return v >= 0 && v <= 1.5707963267948966; }));
   flag("--bridge.needs_contact", c.bridge_needs_contact, "a bridge forms only at contact (else: the printed law, no history)");
+  opt("--bridge.pairs", c.bridge_pairs,
+      "which pairs a bridge joins: both_dried (both above the front) or one_dried (at least one)")
+      ->check(CLI::IsMember({"both_dried", "one_dried"}));
   flag("--fluid.drag", c.drag, "Stokes drag of the background fluid");
   opt("--fluid.viscosity_water", c.viscosity_water, "drag viscosity below the drying front, Pa s")->check(kNonNegative);
   opt("--fluid.viscosity_air", c.viscosity_air, "drag viscosity above the drying front, Pa s")->check(kNonNegative);
@@ -177,6 +180,7 @@ ContactParams contact_params(const Config& c) {
   p.kappa = Real(2 * M_PI * c.surface_tension * std::cos(c.contact_angle));
   p.d_rupt = Real((1 + c.contact_angle / 2) * std::cbrt(c.bridge_volume));
   p.bridge_needs_contact = c.bridge_needs_contact;
+  p.bridge_one_dried = c.bridge_pairs == "one_dried";
   return p;
 }
 

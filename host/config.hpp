@@ -60,6 +60,7 @@ struct Config {
   double surface_tension = 0.072;    // N/m
   double contact_angle = 0.0;        // rad
   bool bridge_needs_contact = false;
+  std::string bridge_pairs = "both_dried";  // or "one_dried": also between a dried and a wet particle
   // [fluid]
   bool drag = true;
   double viscosity_water = 1e-3;     // Pa s

@@ -64,14 +64,23 @@ double DryingDiagnostics::top_surface(std::vector<double> tops) {
   return quantile(tops, 0.99);
 }
 
-void DryingDiagnostics::measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height) {
+double DryingDiagnostics::bottom_surface(std::vector<double> bottoms) {
+  std::sort(bottoms.begin(), bottoms.end());
+  return quantile(bottoms, 0.01);
+}
+
+void DryingDiagnostics::measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height, double& bottom) {
   auto& st = e.store();
   // Both: a reorder permutes every field on the device, radius included.
   st.z.pull();
   st.radius.pull();
-  std::vector<double> tops(e.size());
-  for (Index i = 0; i < e.size(); ++i) tops[i] = double(st.z[i]) + double(st.radius[i]);
-  height = top_surface(std::move(tops));
+  std::vector<double> tops(e.size()), bottoms(e.size());
+  for (Index i = 0; i < e.size(); ++i) {
+    tops[i] = double(st.z[i]) + double(st.radius[i]);
+    bottoms[i] = double(st.z[i]) - double(st.radius[i]);
+  }
+  bottom = bottom_surface(std::move(bottoms));
+  height = top_surface(std::move(tops)) - bottom;
   p.clear();
   if (e.body_count() == 0) return;
   auto& b = e.bodies();
@@ -88,21 +97,22 @@ DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume
   solid_volume_ += e.body_count() * platelet_volume;
   area_ = e.config().lx * e.config().ly;
   std::vector<Eigen::Vector3d> p;
-  measure(e, p, h0_);
+  measure(e, p, h0_, bottom0_);
   auto& b = e.bodies();
   if (e.body_count() > 0) b.z.pull();
   for (Index k = 0; k < e.body_count(); ++k) {
-    bin_.push_back(std::clamp(int(b.z[k] / (h0_ / bins_)), 0, bins_ - 1));
+    bin_.push_back(std::clamp(int((b.z[k] - bottom0_) / (h0_ / bins_)), 0, bins_ - 1));
     theta0_.push_back(polar_angle_deg(p[k]));
   }
 }
 
 std::vector<std::pair<std::string, double>> DryingDiagnostics::sample(Engine& e) {
   std::vector<Eigen::Vector3d> p;
-  double h = 0;
-  measure(e, p, h);
+  double h = 0, bottom = 0;
+  measure(e, p, h, bottom);
   std::vector<std::pair<std::string, double>> out;
   out.emplace_back("height", h);
+  out.emplace_back("bottom", bottom);
   out.emplace_back("shrinkage", (h0_ - h) / h0_);
   out.emplace_back("phi", solid_volume_ / (area_ * h));
   if (p.empty()) return out;
@@ -122,12 +132,14 @@ std::vector<std::pair<std::string, double>> DryingDiagnostics::sample(Engine& e)
 
 nlohmann::json DryingDiagnostics::summary(Engine& e) {
   std::vector<Eigen::Vector3d> p;
-  double h = 0;
-  measure(e, p, h);
+  double h = 0, bottom = 0;
+  measure(e, p, h, bottom);
   nlohmann::json j;
   j["height_start_m"] = h0_;
   j["height_end_m"] = h;
-  j["height_rule"] = "99th percentile of z + R over all DEM particles";
+  j["height_rule"] = "thickness: 99th percentile of z + R minus 1st percentile of z - R over all DEM particles";
+  j["bottom_start_m"] = bottom0_;
+  j["bottom_end_m"] = bottom;
   j["shrinkage"] = (h0_ - h) / h0_;
   j["phi_start"] = solid_volume_ / (area_ * h0_);
   j["phi_end"] = solid_volume_ / (area_ * h);
@@ -150,7 +162,7 @@ void DryingDiagnostics::save(Blob& b) const {
   b.put(bins_);
   b.put(bin_);
   b.put(theta0_);
-  b.put(solid_volume_); b.put(area_); b.put(h0_);
+  b.put(solid_volume_); b.put(area_); b.put(h0_); b.put(bottom0_);
   b.put(axx0_);
 }
 
@@ -158,7 +170,7 @@ void DryingDiagnostics::load(BlobReader& r) {
   r.expect(bins_, "diagnostics.bins");
   r.get(bin_);
   r.get(theta0_);
-  r.get(solid_volume_); r.get(area_); r.get(h0_);
+  r.get(solid_volume_); r.get(area_); r.get(h0_); r.get(bottom0_);
   r.get(axx0_);
 }
 

@@ -23,10 +23,11 @@ namespace drydem {
 class Engine;
 
 // The paper's diagnostics (MODEL.md section 7) over a run: per bin the orientation tensor's
-// A_xx and the mean polar angle of the platelets whose centre started in the bin; the height
-// as a robust top surface (the 99th percentile of z + R over all DEM particles, not the
-// single highest one), shrinkage S = (H0 - H) / H0, filling fraction phi = solid volume /
-// (L_x L_y H), and per platelet Delta theta = theta_end - theta_start summarised for the
+// A_xx and the mean polar angle of the platelets whose centre started in the bin; the height H
+// as the filament's thickness between robust surfaces (the 99th percentile of z + R minus the
+// 1st percentile of z - R over all DEM particles, not the single highest and lowest ones: a
+// filament that has lifted off the plate keeps its own height), shrinkage S = (H0 - H) / H0,
+// filling fraction phi = solid volume / (L_x L_y H), and per platelet Delta theta = theta_end - theta_start summarised for the
 // outer bins (1 and the last), the inner ones (the middle three) and all.
 class DryingDiagnostics {
  public:
@@ -34,16 +35,18 @@ class DryingDiagnostics {
   std::vector<std::pair<std::string, double>> sample(Engine& e);
   nlohmann::json summary(Engine& e);
   static double top_surface(std::vector<double> tops);
+  static double bottom_surface(std::vector<double> bottoms);
   // The start values, for a checkpoint.
   void save(class Blob& b) const;
   void load(class BlobReader& r);
 
  private:
-  void measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height);
+  // The thickness H and the bottom surface; p: each body's orientation vector.
+  void measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height, double& bottom);
   int bins_;
   std::vector<int> bin_;          // start bin of each body
   std::vector<double> theta0_;    // start polar angle of each body, degrees
-  double solid_volume_ = 0, area_ = 0, h0_ = 0;
+  double solid_volume_ = 0, area_ = 0, h0_ = 0, bottom0_ = 0;
   std::vector<double> axx0_;
 };
 

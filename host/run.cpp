@@ -72,7 +72,7 @@ struct LoopState {
   int threads = 0;
 };
 
-constexpr char kMagic[16] = "drydem-ckpt-v1";
+constexpr char kMagic[16] = "drydem-ckpt-v2";   // v2: the diagnostics keep the start bottom
 
 std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const RunOutput& out, const LoopState& ls) {
   Blob b;

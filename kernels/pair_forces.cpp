@@ -94,7 +94,10 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   } else if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
     nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;   // contact lost: spring deleted
   }
-  if (kBridges && a.dry && p.z[j] > s.front_z) {
+  // Both dried (MODEL.md), or with bridge.pairs = "one_dried" at least one: the dried layer
+  // then stays held to the wet paste below it, as the meniscus at the front holds it.
+  const bool j_dry = p.z[j] > s.front_z;
+  if (kBridges && (c.bridge_one_dried ? (a.dry || j_dry) : (a.dry && j_dry))) {
     const Real delta = -h;
     bool active = true;
     if (c.bridge_needs_contact) {

@@ -60,16 +60,17 @@ def theta(p):
     return np.degrees(np.arccos(np.minimum(1.0, np.abs(p[:, 2]))))
 
 
-def top(g):
-    return np.percentile(g["z"][:] + g["radius"][:], 99)
+def thickness(g):
+    z, r = g["z"][:], g["radius"][:]
+    return np.percentile(z + r, 99) - np.percentile(z - r, 1), np.percentile(z - r, 1)
 
 
 with h5py.File(os.path.join(out, "run.h5"), "r") as h:
     frames = sorted(h["frames"].keys(), key=int)
     f0, f1 = h["frames"][frames[0]], h["frames"][frames[-1]]
-    H0, H1 = top(f0), top(f1)
+    (H0, B0), (H1, B1) = thickness(f0), thickness(f1)
     bins = 7
-    b = np.clip((f0["bodies"]["z"][:] / (H0 / bins)).astype(int), 0, bins - 1)
+    b = np.clip(((f0["bodies"]["z"][:] - B0) / (H0 / bins)).astype(int), 0, bins - 1)
     p1 = pvec(f1)
     ser = h["series"]
     check(abs(ser["time"][-1] - f1.attrs["time"]) < 1e-18, "last series sample is not at the last frame")
@@ -82,6 +83,8 @@ with h5py.File(os.path.join(out, "run.h5"), "r") as h:
         check(abs(ser["A_xx_bin%d" % (k + 1)][-1] - axx) < tol_a, "A_xx of bin %d" % (k + 1))
         check(abs(ser["theta_bin%d" % (k + 1)][-1] - th) < tol_th, "theta of bin %d" % (k + 1))
     check(abs(ser["height"][-1] - H1) < tol_h, "height")
+    check(abs(ser["bottom"][-1] - B1) < tol_h, "bottom")
+    check(abs(s["diagnostics"]["bottom_end_m"] - B1) < tol_h, "end bottom")
     check(abs(s["diagnostics"]["height_start_m"] - H0) < tol_h, "start height")
     check(abs(s["diagnostics"]["shrinkage"] - (H0 - H1) / H0) < 1e-12, "shrinkage")
     d = theta(p1) - theta(pvec(f0))

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include "engine.hpp"
 #include "test_util.hpp"
@@ -99,13 +100,41 @@ TEST(DryingFront, BridgesActOnlyOnceBothParticlesAreAboveTheFront) {
   EXPECT_EQ(q.fz[2], 0.0);
 }
 
-TEST(DryingRun, ASmallDryingRunShrinksAndItsSummaryIsConsistent) {
-  // Six layers of 8 x 8 spheres, touching in plane, 0.1 um apart between layers, dried by a
-  // fast front (50 m/s) with E = 1e8 Pa: the bridges pull the layers together. (With a slow
-  // front, a dried crust bounces off the water-damped wet spheres below and rises; see
-  // docs/model.md, "the dried crust lifts off".)
+TEST(DryingFront, WithOneDriedPairsADriedSphereBridgesToTheWetOneBelow) {
+  // The same three spheres with bridge.pairs = "one_dried": once the pair is above the front,
+  // the dried sphere 0 also pulls the wet sphere 2 below it, with the force of the same law
+  // at the same gap (so |fz| = fx, to the 1e-5 by which the gaps change in five steps); the
+  // wet spheres 2 and 3 never bridge.
+  const double z0 = 2e-6, t_pass = 1e-8;
+  Config c = front_passing(z0, t_pass);
+  c.bridge_enabled = true;
+  c.bridge_pairs = "one_dried";
+  Scene s;
+  add(s, 5e-6, 5e-6, z0);
+  add(s, 5e-6 + 2 * kR + 2e-8, 5e-6, z0);
+  add(s, 5e-6, 5e-6, z0 - 2 * kR - 2e-8);
+  add(s, 5e-6, 5e-6, z0 - 4 * kR - 4e-8);   // wet, below sphere 2 at the same gap
+  Engine e(c, s);
+  for (int k = 0; k < 99; ++k) {
+    e.step();
+    const Snapshot q = e.snapshot();
+    ASSERT_EQ(q.fx[0], 0.0) << "a bridge before the front passed, t = " << e.time();
+    ASSERT_EQ(q.fz[3], 0.0) << "a bridge between two wet spheres";
+  }
+  for (int k = 0; k < 5; ++k) e.step();   // now above the front
+  const Snapshot q = e.snapshot();
+  ASSERT_GT(q.fx[0], 0.0);
+  EXPECT_NEAR(-q.fz[0], q.fx[0], 1e-3 * q.fx[0]) << "pulled down to the wet sphere as hard as sideways";
+  EXPECT_NEAR(q.fz[2], q.fx[0], 1e-3 * q.fx[0]) << "and the wet sphere pulled up";
+  EXPECT_EQ(q.fz[3], 0.0) << "no bridge between the two wet spheres";
+}
+
+namespace {
+// Six layers of 8 x 8 spheres, touching in plane, 0.1 um apart between layers, E = 1e8 Pa, run
+// through the CLI with configs/spheres.toml and the extra arguments; returns summary.json.
+nlohmann::json layer_stack_run(const std::string& name, const std::string& args) {
   namespace fs = std::filesystem;
-  const fs::path d = fs::temp_directory_path() / ("drydem-test-dry-" + std::to_string(getpid()));
+  const fs::path d = fs::temp_directory_path() / ("drydem-test-" + name + "-" + std::to_string(getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   const double R = 0.25e-6, a = 2 * R * 1.001, dz = 2 * R + 0.1e-6;
@@ -120,14 +149,29 @@ TEST(DryingRun, ASmallDryingRunShrinksAndItsSummaryIsConsistent) {
           csv << id++ << ",-1," << (i + 0.5) * a << ',' << (j + 0.5) * a << ',' << R * 1.001 + l * dz
               << ",0,0,0,0,0,0," << R << '\n';
   }
+  std::ostringstream box;   // all digits: the lattice fills the periodic box exactly
+  box.precision(17);
+  box << " --box.lx " << 8 * a << " --box.ly " << 8 * a;
   const std::string cmd = binary_path() + " run " + std::string(DRYDEM_SOURCE_DIR) + "/configs/spheres.toml" +
-                          " --scene.kind file --scene.file " + (d / "layers.csv").string() + " --box.lx " +
-                          std::to_string(8 * a) + " --box.ly " + std::to_string(8 * a) +
-                          " --material.youngs_modulus 1e8 --drying.front_speed 50 --run.max_time 2e-6"
+                          " --scene.kind file --scene.file " + (d / "layers.csv").string() + box.str() +
+                          " --material.youngs_modulus 1e8 " + args +
                           " --run.progress false --out " + (d / "run").string() + " > /dev/null 2>&1";
   const int st = std::system(cmd.c_str());
-  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << cmd;
-  const auto j = nlohmann::json::parse(std::ifstream(d / "run" / "summary.json"));
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << cmd;
+  nlohmann::json j;
+  if (fs::exists(d / "run" / "summary.json")) j = nlohmann::json::parse(std::ifstream(d / "run" / "summary.json"));
+  fs::remove_all(d);
+  return j;
+}
+}  // namespace
+
+TEST(DryingRun, ASmallDryingRunShrinksAndItsSummaryIsConsistent) {
+  // A front so fast (50 m/s) that the stack dries before its layers ring: the bridges pull the
+  // layers together. (With a slow front and bridges only between dried particles, the dried
+  // crust bounces off the water-damped wet spheres below and rises; docs/model.md, "the dried
+  // crust lifts off, and what holds it down".)
+  const auto j = layer_stack_run("dry", "--drying.front_speed 50 --run.max_time 2e-6");
+  ASSERT_TRUE(j.contains("diagnostics"));
   const auto& dg = j["diagnostics"];
   const double S = dg["shrinkage"].get<double>(), dphi = dg["delta_phi"].get<double>();
   EXPECT_GT(S, 0.05) << "the filament shrinks";
@@ -137,5 +181,14 @@ TEST(DryingRun, ASmallDryingRunShrinksAndItsSummaryIsConsistent) {
   EXPECT_NEAR(S, (h0 - h1) / h0, 1e-12);
   EXPECT_NEAR(dg["phi_end"].get<double>() * h1, dg["phi_start"].get<double>() * h0, 1e-12 * h0);
   EXPECT_EQ(j["status"], "completed");
-  fs::remove_all(d);
+}
+
+TEST(DryingRun, WithBridgesToTheWetPasteASlowFrontShrinksTheStack) {
+  // The same stack under a front 50 times slower (1 m/s, 3.6 us to the plate, the layers ring
+  // many times on the way): with bridge.pairs = "one_dried" the dried layers stay held to the
+  // wet ones and the stack shrinks (S = 0.28 measured; with "both_dried" it rises, docs/model.md).
+  const auto j = layer_stack_run("dry-slow", "--drying.front_speed 1 --run.max_time 5e-6 --bridge.pairs one_dried");
+  ASSERT_TRUE(j.contains("diagnostics"));
+  EXPECT_GT(j["diagnostics"]["shrinkage"].get<double>(), 0.15);
+  EXPECT_GT(j["diagnostics"]["delta_phi"].get<double>(), 0.1);
 }

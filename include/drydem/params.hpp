@@ -27,6 +27,7 @@ struct ContactParams {
   Real kappa = 0;         // 2 pi gamma cos(theta_s), N/m
   Real d_rupt = 0;        // (1 + theta_s / 2) V_b^(1/3), m
   bool bridge_needs_contact = false;  // bridge forms at contact, ruptures beyond d_rupt
+  bool bridge_one_dried = false;      // a bridge needs one dried particle (else both)
 };
 
 struct Box {

@@ -77,7 +77,7 @@ struct Config {
   double front_start = -1;           // m; negative: the top of the particles at t = 0
   // [time]
   double dt_fixed = 0;               // s; > 0 fixes the step
-  double safety = 0.02;              // fraction of the contact oscillation period
+  double safety = 0.05;              // fraction of the contact oscillation period (benchmarks/accuracy.py)
   double dt_max = 1e-7;              // s, ceiling of the adaptive step
   bool paper_rule = true;            // include dt = sqrt(min R / |a_max|)
   // [neighbor]

@@ -36,3 +36,12 @@ if(EXISTS /usr/bin/python3)
                    ${CMAKE_CURRENT_BINARY_DIR}/report_check)
   set_tests_properties(Report.AggregatesASweepIntoTheFiguresAndItsNumbers PROPERTIES TIMEOUT 300)
 endif()
+
+# The accuracy benchmark's driver, on the host backend in double precision (its rows are
+# labelled double): its errors equal a recomputation from its run folders.
+if(EXISTS /usr/bin/python3 AND DRYDEM_OFFLOAD STREQUAL "OFF" AND DRYDEM_PRECISION STREQUAL "double")
+  add_test(NAME Accuracy.ErrorsEqualTheRunFoldersAndTheHeadOnConverges
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_accuracy.sh $<TARGET_FILE:drydem>
+                   ${CMAKE_CURRENT_BINARY_DIR}/accuracy_check)
+  set_tests_properties(Accuracy.ErrorsEqualTheRunFoldersAndTheHeadOnConverges PROPERTIES TIMEOUT 600)
+endif()

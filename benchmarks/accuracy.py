@@ -24,6 +24,7 @@ folders under DIR/runs/. Uses Debian's numpy, h5py and matplotlib (/usr/bin/pyth
 
   /usr/bin/python3 benchmarks/accuracy.py --drydem build/drydem --drydem-float build-float/drydem --out out/accuracy
   --quick: a smaller scene and fewer settings (the test tests/check_accuracy.sh)
+  --replot: rewrite accuracy.md and accuracy.png from DIR/accuracy.json
 """
 import argparse
 import json
@@ -124,7 +125,14 @@ def main():
     ap.add_argument("--quick", action="store_true", help="smaller scene, three settings")
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs of each setting but the reference and the floor; the median wall time is kept (results are bitwise the same)")
+    ap.add_argument("--replot", action="store_true", help="only rewrite accuracy.md and accuracy.png from OUT/accuracy.json")
     a = ap.parse_args()
+    if a.replot:
+        with open(os.path.join(a.out, "accuracy.json")) as f:
+            res = json.load(f)
+        write_markdown(res, os.path.join(a.out, "accuracy.md"))
+        plot(res, os.path.join(a.out, "accuracy.png"))
+        return
     for b in [a.drydem] + ([a.drydem_float] if a.drydem_float else []):
         if not os.access(b, os.X_OK):
             sys.exit("accuracy: %s is not an executable drydem binary (build it with scripts/build)" % b)
@@ -269,7 +277,8 @@ def plot(res, path):
             ax.plot([r["wall_s"] for r in rs], ys, m, color=c, label=lab)
             for r, y in zip(rs, ys):
                 ax.annotate("%g" % r["value"], (r["wall_s"], y), fontsize=7, xytext=(3, 3), textcoords="offset points")
-        ax.axhline(max(res["floor"][k], 1e-16), color="grey", ls=":", label="floor (rounding)")
+        if res["floor"][k] > 0:
+            ax.axhline(res["floor"][k], color="grey", ls=":", label="floor (front 1e-5 faster)")
         ax.axhline(res["tolerance"][k], color="red", ls="--", lw=0.8, label="tolerance")
         ax.set_xscale("log")
         ax.set_yscale("log")

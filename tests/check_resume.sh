@@ -8,7 +8,8 @@ BIN=$1
 W=$2
 SRC=$(cd "$(dirname "$0")/.." && pwd)
 CFG="$SRC/configs/spheres.toml"
-OPTS=(--run.max_time 4e-6 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
+# time.safety 0.02 (finer than the default): the runs last long enough for the signals to land.
+OPTS=(--run.max_time 4e-6 --time.safety 0.02 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
 fail() { echo "check_resume: FAIL: $*"; exit 1; }
 umount "$W/full" 2> /dev/null
 rm -rf "$W" && mkdir -p "$W" || exit 1
@@ -70,7 +71,7 @@ rmdir "$W/d/checkpoint.bin.tmp" 2> /dev/null
 # run.h5 with its first frame), where mounting is allowed. The second checkpoint does not fit:
 # the run stops with exit code 1 and "No space left on device", and the first checkpoint is
 # whole and resumes bitwise (against an uninterrupted run with the same two frames).
-GOPTS=(--run.max_time 4e-6 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
+GOPTS=(--run.max_time 4e-6 --time.safety 0.02 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
 if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) / 1024 ))k tmpfs "$W/full" 2> /dev/null; then
   umount "$W/full"
   "$BIN" run "$CFG" --out "$W/ga" "${GOPTS[@]}" > "$W/ga.log" 2>&1 || fail "full disk: the reference run failed"
@@ -108,6 +109,8 @@ front_speed = 2.0
 max_time = 4e-6
 threads = 2
 progress = false
+[time]
+safety = 0.02
 [output]
 frame_interval = 8e-7
 TOML

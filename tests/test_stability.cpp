@@ -40,20 +40,11 @@ Collision collide(double E, double v, bool across_boundary) {
     if (across_boundary) d -= c.lx * std::round(d / c.lx);
     return 2 * kR - std::abs(d);
   };
+  const ContactPass p = pass_through_contact(e, overlap, 2000000);
   Collision r;
-  double h_prev = overlap(e.snapshot()), t_prev = 0, t_in = -1, t_out = -1;
-  while (t_out < 0 && e.steps() < 2000000) {
-    e.step();
-    const Snapshot q = e.snapshot();
-    const double h = overlap(q);
-    if (h_prev <= 0 && h > 0) t_in = t_prev + (e.time() - t_prev) * (-h_prev) / (h - h_prev);
-    if (h_prev > 0 && h <= 0) t_out = t_prev + (e.time() - t_prev) * h_prev / (h_prev - h);
-    r.hmax = std::max(r.hmax, h);
-    h_prev = h;
-    t_prev = e.time();
-    r.e = std::abs(q.vx[1] - q.vx[0]) / v;
-  }
-  r.duration = t_out - t_in;
+  r.hmax = p.hmax;
+  r.e = std::abs(p.last.vx[1] - p.last.vx[0]) / v;
+  r.duration = p.t_out - p.t_in;
   r.steps = e.steps();
   return r;
 }

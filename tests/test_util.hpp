@@ -1,5 +1,6 @@
 // Helpers shared by the tests: a configuration with every term off, scenes built in code.
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -62,6 +63,30 @@ inline Scene random_packing(int n, double lx, double ly, double lz, unsigned see
         vscale * (u(rng) - 0.5), 1e4 * (u(rng) - 0.5), 1e4 * (u(rng) - 0.5), 1e4 * (u(rng) - 0.5),
         rmin + (rmax - rmin) * u(rng));
   return s;
+}
+
+// Steps e until a contact has started and ended (or max_steps in all). overlap(snapshot) is
+// > 0 in contact; the start and end times are interpolated linearly between steps (-1 where
+// not reached). Also the largest overlap and the last snapshot.
+struct ContactPass {
+  double t_in = -1, t_out = -1, hmax = 0;
+  Snapshot last;
+};
+template <class Overlap>
+ContactPass pass_through_contact(Engine& e, Overlap overlap, long long max_steps) {
+  ContactPass r;
+  double h_prev = overlap(e.snapshot()), t_prev = e.time();
+  while (r.t_out < 0 && e.steps() < max_steps) {
+    e.step();
+    r.last = e.snapshot();
+    const double h = overlap(r.last);
+    if (h_prev <= 0 && h > 0) r.t_in = t_prev + (e.time() - t_prev) * (-h_prev) / (h - h_prev);
+    if (h_prev > 0 && h <= 0) r.t_out = t_prev + (e.time() - t_prev) * h_prev / (h_prev - h);
+    r.hmax = std::max(r.hmax, h);
+    h_prev = h;
+    t_prev = e.time();
+  }
+  return r;
 }
 
 }  // namespace drydem::test

@@ -40,22 +40,13 @@ Impact head_on(double v, double eta, bool plate, double steps_per_contact = 4000
   }
   Engine e(c, s);
   auto overlap = [&](const Snapshot& q) { return plate ? kR - q.z[0] : 2 * kR - (q.x[1] - q.x[0]); };
+  const ContactPass p = pass_through_contact(e, overlap, static_cast<long long>(100 * steps_per_contact));
+  EXPECT_GT(p.t_in, 0);
+  EXPECT_GT(p.t_out, p.t_in);
   Impact out;
-  double h_prev = overlap(e.snapshot()), t_prev = 0, t_start = -1, t_end = -1;
-  for (int it = 0; it < 100 * steps_per_contact && t_end < 0; ++it) {
-    e.step();
-    const Snapshot q = e.snapshot();
-    const double h = overlap(q);
-    if (h_prev <= 0 && h > 0) t_start = t_prev + (e.time() - t_prev) * (-h_prev) / (h - h_prev);
-    if (h_prev > 0 && h <= 0) t_end = t_prev + (e.time() - t_prev) * h_prev / (h_prev - h);
-    out.max_overlap = std::max(out.max_overlap, h);
-    h_prev = h;
-    t_prev = e.time();
-    out.v_after = plate ? q.vz[0] : q.vx[1] - q.vx[0];
-  }
-  EXPECT_GT(t_start, 0);
-  EXPECT_GT(t_end, t_start);
-  out.duration = t_end - t_start;
+  out.max_overlap = p.hmax;
+  out.v_after = plate ? p.last.vz[0] : p.last.vx[1] - p.last.vx[0];
+  out.duration = p.t_out - p.t_in;
   return out;
 }
 

@@ -313,10 +313,29 @@ void Engine::choose_dt() {
   if (cfg_.dt_fixed > 0) {
     dt_ = cfg_.dt_fixed;
     last_bound_ = DtBound::Fixed;
+    // Used as given, but compared with what the adaptive step would be (reported, and
+    // warned about by drydem run when it is larger).
+    DtBound which = DtBound::Ceiling;
+    const double a = adaptive_dt(which);
+    if (a > 0 && std::isfinite(a) && cfg_.dt_fixed / a > fixed_ratio_) {
+      fixed_ratio_ = cfg_.dt_fixed / a;
+      fixed_ratio_bound_ = which;
+      fixed_ratio_step_ = steps_;
+    }
     return;
   }
-  double best = cfg_.dt_max;
   DtBound which = DtBound::Ceiling;
+  const double best = adaptive_dt(which);
+  if (!(best > 0) || !std::isfinite(best))
+    throw NonFiniteError("the time step became " + std::to_string(best) + " s at step " + std::to_string(steps_) +
+                             " (a_max = " + std::to_string(kick_.a_max) + " m/s^2)", steps_, -1);
+  dt_ = best;
+  last_bound_ = which;
+}
+
+double Engine::adaptive_dt(DtBound& which) const {
+  double best = cfg_.dt_max;
+  which = DtBound::Ceiling;
   if (cfg_.paper_rule && kick_.a_max > 0) {
     const double d = std::sqrt(rmin_ / kick_.a_max);
     if (d < best) { best = d; which = DtBound::Paper; }
@@ -345,11 +364,7 @@ void Engine::choose_dt() {
     if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
   }
   if (feat_.bodies && cfg_.drag && dt_drag_bodies_ < best) { best = dt_drag_bodies_; which = DtBound::Drag; }
-  if (!(best > 0) || !std::isfinite(best))
-    throw NonFiniteError("the time step became " + std::to_string(best) + " s at step " + std::to_string(steps_) +
-                             " (a_max = " + std::to_string(kick_.a_max) + " m/s^2)", steps_, -1);
-  dt_ = best;
-  last_bound_ = which;
+  return best;
 }
 
 void Engine::step() {
@@ -501,6 +516,7 @@ void Engine::save(Blob& b) {
   }
   b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_);
   b.put(kick_); b.put(pair_); b.put(bound_counts_); b.put(last_bound_);
+  b.put(fixed_ratio_); b.put(fixed_ratio_bound_); b.put(fixed_ratio_step_);
 }
 
 void Engine::load(BlobReader& r) {
@@ -523,6 +539,7 @@ void Engine::load(BlobReader& r) {
   }
   r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_);
   r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
+  r.get(fixed_ratio_); r.get(fixed_ratio_bound_); r.get(fixed_ratio_step_);
 }
 
 std::size_t Engine::device_bytes() const {

@@ -75,6 +75,11 @@ class Engine {
   const PairOut& last_pair() const { return pair_; }
   const std::array<long long, static_cast<int>(DtBound::Count)>& bound_counts() const { return bound_counts_; }
   DtBound last_bound() const { return last_bound_; }
+  // With a fixed time.dt: the largest ratio of it to the adaptive step seen so far, the bound
+  // that set the adaptive step then and the step it happened at (0 with the adaptive step).
+  double fixed_dt_ratio() const { return fixed_ratio_; }
+  DtBound fixed_dt_ratio_bound() const { return fixed_ratio_bound_; }
+  long long fixed_dt_ratio_step() const { return fixed_ratio_step_; }
   const Features& features() const { return feat_; }
   const Config& config() const { return cfg_; }
   Index size() const { return store_.size(); }
@@ -93,6 +98,7 @@ class Engine {
  private:
   StepParams step_params() const;
   void choose_dt();
+  double adaptive_dt(DtBound& which) const;   // the smallest bound of docs/model.md section 7
   void check_finite();
   void update_members();
   void setup_bodies(const Scene& scene, Index first);
@@ -115,6 +121,9 @@ class Engine {
   PairOut pair_;
   std::array<long long, static_cast<int>(DtBound::Count)> bound_counts_{};
   DtBound last_bound_ = DtBound::Ceiling;
+  double fixed_ratio_ = 0;
+  DtBound fixed_ratio_bound_ = DtBound::Ceiling;
+  long long fixed_ratio_step_ = 0;
 };
 
 }  // namespace drydem

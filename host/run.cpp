@@ -182,7 +182,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   const double time0 = E.time();
   std::string status = "completed", message;
   int code = kExitOk;
-  bool converged = false, interrupted = false;
+  bool converged = false, interrupted = false, fixed_warned = false;
   long long checkpoints = 0;
   auto write_frame = [&] {
     out->frame(E.snapshot());
@@ -223,6 +223,16 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
         break;
       }
       E.step();
+      if (!fixed_warned && E.fixed_dt_ratio() > 1) {
+        fixed_warned = true;
+        log->warn("warning: time.dt = {:.4g} s is {:.3g} times the adaptive step at step {} (set by the {} bound, "
+                  "time.safety = {:g}): contacts get fewer steps than docs/accuracy.md recommends{}",
+                  cfg.dt_fixed, E.fixed_dt_ratio(), E.fixed_dt_ratio_step(), dt_bound_name(E.fixed_dt_ratio_bound()),
+                  cfg.safety,
+                  E.fixed_dt_ratio_bound() == DtBound::Contact && E.fixed_dt_ratio() * cfg.safety > 1 / 3.14159265358979323846
+                      ? ", and above a contact period / pi, where explicit integration of a contact is unstable"
+                      : "");
+      }
       if (cfg.stop_speed > 0) {
         // MODEL.md section 5: motion has stopped, after the front reached the plate.
         const bool front_done = !cfg.drying || E.front_z() <= 0;
@@ -319,6 +329,9 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   for (int b = 0; b < static_cast<int>(DtBound::Count); ++b)
     bounds[dt_bound_name(static_cast<DtBound>(b))] = E.bound_counts()[b];
   s["dt_bound_steps"] = bounds;
+  if (cfg.dt_fixed > 0)
+    s["fixed_dt"] = {{"dt_s", cfg.dt_fixed}, {"max_ratio_to_adaptive", E.fixed_dt_ratio()},
+                     {"bound", dt_bound_name(E.fixed_dt_ratio_bound())}, {"step", E.fixed_dt_ratio_step()}};
   s["features"] = {{"friction", E.features().friction}, {"rolling", E.features().rolling},
                    {"bridges", E.features().bridges},   {"wall", E.features().wall},
                    {"gravity", E.features().gravity},   {"drag", E.features().drag},

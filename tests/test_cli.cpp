@@ -273,3 +273,32 @@ TEST(Cli, StopsWhenMotionHasStoppedOrSaysItDidNot) {
   EXPECT_NE(j["message"].get<std::string>().find("run.max_time"), std::string::npos);
   EXPECT_TRUE(fs::exists(d / "moving" / "run.h5"));
 }
+
+TEST(Cli, AFixedStepIsComparedWithTheAdaptiveOneAndWarnedAboutWhenLarger) {
+  // Two spheres at rest, nothing acting: the adaptive step is the same at every step, so the
+  // ratio the summary reports is exactly time.dt over it. A step 10 times larger warns in the
+  // log, naming the bound; one 10 times smaller does not.
+  const fs::path d = scratch("fixed-dt");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", std::string("[scene]\nfile = \"") + (d / "s.csv").string() + "\"\n" + kQuiet);
+  auto summary = [&](const std::string& name) {
+    return nlohmann::json::parse(std::ifstream(d / name / "summary.json"));
+  };
+  const std::string base = "run " + (d / "c.toml").string() + " --run.max_steps 20 --out ";
+  ASSERT_EQ(run_cli(base + (d / "adaptive").string()).code, 0);
+  const double dt = summary("adaptive")["final"]["dt_s"].get<double>();
+  ASSERT_GT(dt, 0);
+  EXPECT_FALSE(summary("adaptive").contains("fixed_dt"));
+  for (const double f : {10.0, 0.1}) {
+    const std::string name = f > 1 ? "coarse" : "fine";
+    char arg[64];
+    std::snprintf(arg, sizeof arg, " --time.dt %.17g", f * dt);
+    const Result r = run_cli(base + (d / name).string() + arg);
+    ASSERT_EQ(r.code, 0) << r.output;
+    const auto fx = summary(name)["fixed_dt"];
+    EXPECT_NEAR(fx["max_ratio_to_adaptive"].get<double>(), f, 1e-9 * f) << name;
+    EXPECT_EQ(fx["bound"], "contact");
+    const bool warned = r.output.find("time.dt =") != std::string::npos && r.output.find("contact bound") != std::string::npos;
+    EXPECT_EQ(warned, f > 1) << r.output;
+  }
+}

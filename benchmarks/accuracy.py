@@ -17,14 +17,14 @@ the head-on impact (absolute difference). The drying observables hang on discret
 front passing a particle, a bridge rupturing, a contact opening), so they do not converge
 smoothly with the step: the `floor` row is the reference with the front 1e-5 faster (its
 arrival at each particle moves by about two reference steps), the spread that no choice of
-step can remove. Rounding alone (another thread count, list type or skin) changes S by 1e-13.
+step can remove. Rounding alone (another thread count, list type or skin) changes S by 1e-12.
 
 Writes DIR/accuracy.json (also to stdout), DIR/accuracy.md and DIR/accuracy.png, and the run
 folders under DIR/runs/. Uses Debian's numpy, h5py and matplotlib (/usr/bin/python3).
 
   /usr/bin/python3 benchmarks/accuracy.py --drydem build/drydem --drydem-float build-float/drydem --out out/accuracy
   --quick: a smaller scene and fewer settings (the test tests/check_accuracy.sh)
-  --replot: rewrite accuracy.md and accuracy.png from DIR/accuracy.json
+  --replot: redo the recommendation and rewrite accuracy.md and accuracy.png from DIR/accuracy.json
 """
 import argparse
 import json
@@ -122,7 +122,7 @@ def main():
     ap.add_argument("--drydem-float", default="", help="float-precision binary (DRYDEM_PRECISION=float); rows skipped without it")
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "accuracy"))
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--quick", action="store_true", help="smaller scene, three settings")
+    ap.add_argument("--quick", action="store_true", help="a smaller scene; the reference, the floor, safety 0.02 and 0.1 (and float at 0.02)")
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs of each setting but the reference and the floor; the median wall time is kept (results are bitwise the same)")
     ap.add_argument("--replot", action="store_true", help="only rewrite accuracy.md and accuracy.png from OUT/accuracy.json")
@@ -130,6 +130,9 @@ def main():
     if a.replot:
         with open(os.path.join(a.out, "accuracy.json")) as f:
             res = json.load(f)
+        res["recommended"] = recommend(res["rows"])
+        with open(os.path.join(a.out, "accuracy.json"), "w") as f:
+            json.dump(res, f, indent=2)
         write_markdown(res, os.path.join(a.out, "accuracy.md"))
         plot(res, os.path.join(a.out, "accuracy.png"))
         return
@@ -196,31 +199,7 @@ def main():
     for r in rows:
         r["within_tolerance"] = all(r["error"][k] <= tol[k] for k in tol)
 
-    # The recommendation: the cheapest double-precision setting within tolerance among the
-    # step sizes, then the fastest skin at that step, then float if it is within tolerance
-    # and faster.
-    ok_safety = [r for r in rows if r["knob"] == "time.safety" and r["name"] != "reference" and r["within_tolerance"]]
-    rec_safety = max((r["value"] for r in ok_safety), default=DEFAULT_SAFETY)
-    # The skin changes only when the list is rebuilt, not the physics: the fastest skin whose
-    # observables equal those of the default skin at the same step.
-    base = next((r for r in rows if r["name"] == "safety-%g" % DEFAULT_SAFETY), None)
-    same = [r for r in rows if r["knob"] == "neighbor.skin" and base and
-            all(r[k] == base[k] for k in ("S", "delta_phi", "restitution"))]
-    rec_skin = min(same + ([base] if base else []), key=lambda r: r["wall_s"], default={"skin": DEFAULT_SKIN})["skin"]
-    # Float: within tolerance at a safety, and how much faster than double at the same one.
-    # The precision is a build option (DRYDEM_PRECISION); float is recommended only where it is
-    # within tolerance and at least 1.3 times faster.
-    float_cmp = []
-    for r in rows:
-        if r["precision"] != "float":
-            continue
-        d = next((x for x in rows if x["knob"] == "time.safety" and x["value"] == r["value"]), None)
-        if d:
-            float_cmp.append({"time.safety": r["value"], "within_tolerance": r["within_tolerance"],
-                              "speedup_over_double": d["wall_s"] / r["wall_s"]})
-    rec = {"time.safety": rec_safety, "neighbor.skin": rec_skin,
-           "precision": "float" if any(f["within_tolerance"] and f["speedup_over_double"] >= 1.3 for f in float_cmp)
-           else "double", "float": float_cmp}
+    rec = recommend(rows)
 
     result = {"benchmark": "accuracy", "scene": "demo physics on a %s RVE (bridge.pairs one_dried, E = 1e8 Pa)"
               % ("5 x 5 x 3 um" if a.quick else "5 x 5 x 5 um"), "drying_args": drying_args(a.quick)[1:],
@@ -233,6 +212,42 @@ def main():
     write_markdown(result, os.path.join(a.out, "accuracy.md"))
     plot(result, os.path.join(a.out, "accuracy.png"))
     print(json.dumps(result, indent=2))
+
+
+def recommend(rows):
+    """The step: the largest safety that is within tolerance together with every finer one (the
+    errors jump about, and a lucky coarse step should not win). The skin: the fastest whose
+    observables equal the default skin's (to 1e-9; a skin changes only the rounding), and only
+    if it is at least 10 % faster than the default (less is this machine's noise). Float: only
+    where it is within tolerance and at least 1.3 times faster than double at the same step
+    (the precision is a build option, DRYDEM_PRECISION)."""
+    steps = sorted((r for r in rows if r["knob"] == "time.safety" and r["name"] != "reference"),
+                   key=lambda r: r["value"])
+    rec_safety = None
+    for r in steps:
+        if not r["within_tolerance"]:
+            break
+        rec_safety = r["value"]
+    base = next((r for r in rows if r["knob"] == "time.safety" and r["value"] == DEFAULT_SAFETY), None)
+    rec_skin = DEFAULT_SKIN
+    if base:
+        def same(r):
+            return all(abs(r[k] - base[k]) <= 1e-9 * max(abs(base[k]), 1e-30) for k in ("S", "delta_phi", "restitution"))
+        skins = [r for r in rows if r["knob"] == "neighbor.skin" and r["name"] != "floor" and same(r)]
+        best = min(skins, key=lambda r: r["wall_s"], default=None)
+        if best and best["wall_s"] < 0.9 * base["wall_s"]:
+            rec_skin = best["skin"]
+    float_cmp = []
+    for r in rows:
+        if r["precision"] != "float":
+            continue
+        d = next((x for x in rows if x["knob"] == "time.safety" and x["value"] == r["value"]), None)
+        if d:
+            float_cmp.append({"time.safety": r["value"], "within_tolerance": r["within_tolerance"],
+                              "speedup_over_double": d["wall_s"] / r["wall_s"]})
+    return {"time.safety": rec_safety if rec_safety is not None else DEFAULT_SAFETY, "neighbor.skin": rec_skin,
+            "precision": "float" if any(f["within_tolerance"] and f["speedup_over_double"] >= 1.3 for f in float_cmp)
+            else "double", "float": float_cmp}
 
 
 def write_markdown(res, path):

@@ -72,7 +72,7 @@ struct LoopState {
   int threads = 0;
 };
 
-constexpr char kMagic[16] = "drydem-ckpt-v2";   // v2: the diagnostics keep the start bottom
+constexpr char kMagic[16] = "drydem-ckpt-v3";   // v3: the start bottom, the fixed-step ratio
 
 std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const RunOutput& out, const LoopState& ls) {
   Blob b;
@@ -182,7 +182,8 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   const double time0 = E.time();
   std::string status = "completed", message;
   int code = kExitOk;
-  bool converged = false, interrupted = false, fixed_warned = false;
+  bool converged = false, interrupted = false;
+  bool fixed_warned = resume && E.fixed_dt_ratio() > 1;   // a resumed run was warned before its checkpoint
   long long checkpoints = 0;
   auto write_frame = [&] {
     out->frame(E.snapshot());
@@ -226,7 +227,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       if (!fixed_warned && E.fixed_dt_ratio() > 1) {
         fixed_warned = true;
         log->warn("warning: time.dt = {:.4g} s is {:.3g} times the adaptive step at step {} (set by the {} bound, "
-                  "time.safety = {:g}): contacts get fewer steps than docs/accuracy.md recommends{}",
+                  "time.safety = {:g}): coarser than the step docs/accuracy.md recommends{}",
                   cfg.dt_fixed, E.fixed_dt_ratio(), E.fixed_dt_ratio_step(), dt_bound_name(E.fixed_dt_ratio_bound()),
                   cfg.safety,
                   E.fixed_dt_ratio_bound() == DtBound::Contact && E.fixed_dt_ratio() * cfg.safety > 1 / 3.14159265358979323846

@@ -95,9 +95,10 @@ TEST(Sweep, ABadValueFailsOneRunAndTheOthersGoOn) {
 
 TEST(Sweep, AnInterruptedSweepResumesItsRuns) {
   const fs::path d = scratch("resume");
-  // Two runs of a few seconds, one at a time; SIGTERM while the first runs.
+  // Two runs of a few seconds, one at a time (time.safety 0.02, finer than the default, so
+  // that they last long enough); SIGTERM while the first runs.
   std::ofstream(d / "s.toml") << "base = \"" << kBase << "\"\njobs = 1\n[grid]\nmaterial.friction = [0.1, 0.2]\n"
-                              << "[set]\nrun.max_time = 3e-6\nrun.threads = 2\n";
+                              << "[set]\nrun.max_time = 3e-6\nrun.threads = 2\ntime.safety = 0.02\n";
   const std::string cmd = binary_path() + " sweep " + (d / "s.toml").string() + " --out " + (d / "out").string();
   const pid_t pid = fork();
   if (pid == 0) {

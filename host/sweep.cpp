@@ -2,17 +2,26 @@
 // folder each with its resolved config.toml, run here a few at a time (complete runs are
 // skipped, interrupted ones resumed) or handed to a cluster through DIR/sweep.slurm (a job
 // array) and DIR/runs.txt (one shell command per run, for GNU parallel).
+// drydem sweep --status DIR: what the run folders say, written into DIR/sweep.json.
 //
 // SWEEP.toml:
 //   base = "configs/paper/filament-250um.toml"   # every run starts from it (relative: to CWD)
 //   jobs = 2                                      # runs at a time here (default 1)
+//   cpus_per_task = 2                             # threads of one run in sweep.slurm and runs.txt (default 1)
 //   max_phi_total = 0.6                           # leave out denser compositions and the empty one
 //   [grid]                                        # every combination, in this order
 //   filament.phi_platelets = [0.1, 0.2]
 //   filament.seed = [1, 2, 3]
 //   [set]                                         # the same for every run
 //   run.max_time = 1e-5
+//
+// A run folder's state is read from its files, in this order (folder_state): `.lock` held
+// (drydem run flocks it while it runs, host/folder_lock.hpp) -> running; summary.json completed/converged/not_converged -> complete, failed ->
+// failed; checkpoint.bin -> interrupted; an `exit_code` file (written by this sweep and by
+// sweep.slurm) other than 0 or 5 -> failed; else pending.
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <algorithm>
@@ -39,9 +48,33 @@ namespace {
 volatile std::sig_atomic_t g_sweep_signal = 0;
 extern "C" void on_sweep_signal(int sig) { g_sweep_signal = sig; }
 
+// Where a run stands. The names are those of sweep.json and of `--status`.
+enum class RunStatus { Pending, Running, Interrupted, Complete, Failed, Excluded };
+
+// The order of `--status`'s summary lines.
+constexpr RunStatus kReported[] = {RunStatus::Complete, RunStatus::Interrupted, RunStatus::Running,
+                                   RunStatus::Pending, RunStatus::Failed};
+
+const char* status_name(RunStatus s) {
+  switch (s) {
+    case RunStatus::Pending: return "pending";
+    case RunStatus::Running: return "running";
+    case RunStatus::Interrupted: return "interrupted";
+    case RunStatus::Complete: return "complete";
+    case RunStatus::Failed: return "failed";
+    case RunStatus::Excluded: return "excluded";
+  }
+  return "pending";
+}
+
+// The files a run folder holds besides drydem run's own output.
+constexpr const char* kLockFile = ".lock";          // drydem run's flock while it runs (host/folder_lock.hpp)
+constexpr const char* kExitCodeFile = "exit_code";  // drydem run's exit code, when the sweep or sweep.slurm ran it
+
 struct SweepSpec {
   std::string base;
   int jobs = 1;
+  int cpus_per_task = 1;      // threads of one run in sweep.slurm (--cpus-per-task) and runs.txt
   double max_phi_total = 0;   // > 0: combinations with phi_platelets + phi_spheres above it are left out
   std::vector<std::pair<std::string, std::vector<std::string>>> grid;   // key, values
   std::vector<std::pair<std::string, std::string>> set;
@@ -51,9 +84,19 @@ struct RunSpec {
   std::string name, dir;
   std::vector<std::pair<std::string, std::string>> params;   // the grid's values
   std::vector<std::string> args;                             // --key value ...
-  std::string status = "pending", message;
+  RunStatus status = RunStatus::Pending;
+  std::string message;
   int exit_code = -1;
 };
+
+// "2" -> 2; "0", "-1", "2.5", "two" -> a ConfigError naming the key.
+int positive_int(const std::string& path, const std::string& key, const std::string& text) {
+  const bool digits = !text.empty() && text.size() < 10 &&
+                      std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const int v = digits ? std::stoi(text) : 0;
+  if (v < 1) throw ConfigError(path + ": " + key + " must be a positive integer (1, 2, ...), got '" + text + "'");
+  return v;
+}
 
 SweepSpec read_sweep(const std::string& path) {
   std::ifstream in(path);
@@ -72,15 +115,13 @@ SweepSpec read_sweep(const std::string& path) {
     for (std::size_t k = 1; k < it.parents.size(); ++k) key += it.parents[k] + ".";
     key += it.name;
     const std::string section = it.parents.empty() ? "" : it.parents[0];
-    if (section.empty() && it.name == "base" && it.inputs.size() == 1) s.base = it.inputs[0];
-    else if (section.empty() && it.name == "jobs" && it.inputs.size() == 1) {
-      try {
-        s.jobs = std::stoi(it.inputs[0]);
-      } catch (...) {
-        s.jobs = 0;
-      }
-      if (s.jobs < 1) throw ConfigError(path + ": jobs must be an integer >= 1, got " + it.inputs[0]);
-    } else if (section.empty() && it.name == "max_phi_total" && it.inputs.size() == 1) {
+    const bool top = section.empty();
+    if (top && (it.name == "jobs" || it.name == "cpus_per_task") && it.inputs.size() != 1)
+      throw ConfigError(path + ": " + it.name + " must be a positive integer (1, 2, ...), got a list");
+    if (top && it.name == "base" && it.inputs.size() == 1) s.base = it.inputs[0];
+    else if (top && it.name == "jobs") s.jobs = positive_int(path, "jobs", it.inputs[0]);
+    else if (top && it.name == "cpus_per_task") s.cpus_per_task = positive_int(path, "cpus_per_task", it.inputs[0]);
+    else if (top && it.name == "max_phi_total" && it.inputs.size() == 1) {
       try {
         s.max_phi_total = std::stod(it.inputs[0]);
       } catch (...) {
@@ -94,7 +135,7 @@ SweepSpec read_sweep(const std::string& path) {
       s.set.emplace_back(key, it.inputs[0]);
     } else {
       throw ConfigError(path + ": unknown entry '" + (section.empty() ? "" : section + ".") + key +
-                        "' (expected base, jobs, max_phi_total, [grid] and [set])");
+                        "' (expected base, jobs, cpus_per_task, max_phi_total, [grid] and [set])");
     }
   }
   if (s.base.empty()) throw ConfigError(path + ": 'base' (the configuration every run starts from) is missing");
@@ -126,24 +167,79 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
-// Where a run folder stands: complete (skip), interrupted (resume), failed, or new.
-std::string folder_state(const std::string& dir, std::string& message) {
-  if (fs::exists(dir + "/checkpoint.bin")) return "interrupted";
-  std::ifstream in(dir + "/summary.json");
-  if (!in) return "new";
-  try {
-    const auto j = nlohmann::json::parse(in);
-    const std::string st = j.value("status", "");
-    if (st == "completed" || st == "converged" || st == "not_converged") return "complete";
-    if (st == "failed") {
-      message = j.value("message", "");
-      return "failed";
-    }
-  } catch (...) {
-  }
-  return "new";
+// Whether a drydem run holds the folder's lock (started here, by a Slurm task on this node, or
+// from runs.txt). A shared lock, taken and let go at once, is enough to test its exclusive
+// one, and works on a read-only descriptor (NFS emulates flock with fcntl locks).
+bool lock_held(const std::string& dir) {
+  const int fd = open((dir + "/" + kLockFile).c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool held = flock(fd, LOCK_SH | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+  close(fd);
+  return held;
 }
 
+// -1 when the file is missing or unreadable.
+int read_exit_code(const std::string& dir) {
+  std::ifstream in(dir + "/" + kExitCodeFile);
+  int code = -1;
+  if (!(in >> code)) return -1;
+  return code;
+}
+
+struct FolderState {
+  RunStatus status = RunStatus::Pending;
+  std::string message;
+  int exit_code = -1;
+  double sim_time = -1;   // summary.json's sim_time_s, when there is one
+};
+
+// Where a run folder stands, from its files (the order is in the comment at the top).
+FolderState folder_state(const std::string& dir) {
+  FolderState f;
+  if (lock_held(dir)) {
+    f.status = RunStatus::Running;
+    return f;
+  }
+  const int file_code = read_exit_code(dir);
+  nlohmann::json s;
+  if (std::ifstream in(dir + "/summary.json"); in) {
+    try {
+      s = nlohmann::json::parse(in);
+    } catch (...) {
+      s = nlohmann::json();
+    }
+  }
+  const std::string st = s.is_object() ? s.value("status", "") : "";
+  if (s.is_object() && s.contains("sim_time_s") && s["sim_time_s"].is_number()) f.sim_time = s["sim_time_s"].get<double>();
+  if (st == "completed" || st == "converged" || st == "not_converged") {
+    f.status = RunStatus::Complete;
+    return f;
+  }
+  if (st == "failed") {
+    f.status = RunStatus::Failed;
+    f.message = s.value("message", "");
+    f.exit_code = s.contains("exit_code") && s["exit_code"].is_number_integer() ? s["exit_code"].get<int>() : file_code;
+    return f;
+  }
+  if (fs::exists(dir + "/checkpoint.bin")) {
+    f.status = RunStatus::Interrupted;
+    return f;
+  }
+  f.sim_time = -1;
+  if (file_code > 0 && file_code != kExitInterrupted) {
+    f.status = RunStatus::Failed;
+    f.exit_code = file_code;
+    f.message = "drydem run exited with " + std::to_string(file_code) +
+                " and left no summary.json; see its run.log, sweep-run.log or the Slurm task's output";
+    return f;
+  }
+  if (fs::exists(dir + "/run.log"))
+    f.message = "started before and stopped without summary.json or checkpoint.bin (killed?): it starts again";
+  return f;
+}
+
+// A run here, in its own process: its output file, its share of the cores. -1 with errno when
+// it cannot start.
 pid_t start_run(const std::string& self, const RunSpec& r, bool resume, int threads) {
   std::vector<std::string> args{self, "run"};
   if (resume) {
@@ -156,9 +252,10 @@ pid_t start_run(const std::string& self, const RunSpec& r, bool resume, int thre
   }
   args.push_back("--run.progress");
   args.push_back("false");
+  std::error_code ec;
+  fs::remove(r.dir + "/" + kExitCodeFile, ec);
   const pid_t pid = fork();
   if (pid != 0) return pid;
-  // The child: its own output file, its share of the cores.
   const std::string log = r.dir + "/sweep-run.log";
   FILE* f = std::fopen(log.c_str(), "a");
   if (f) {
@@ -174,19 +271,232 @@ pid_t start_run(const std::string& self, const RunSpec& r, bool resume, int thre
   _exit(127);
 }
 
+// DIR/runs.txt: one line per run for GNU parallel (or any shell). Each line skips a complete or
+// failed run (folder_state's order) and one that a drydem runs (its lock is held), resumes
+// from a checkpoint, or starts with --run.threads N; exec, so that a signal reaches drydem.
+std::string runs_txt(const std::vector<RunSpec>& runs, const std::string& self, int threads) {
+  const std::string exe = shell_quote(self), n = std::to_string(threads);
+  std::ostringstream list;
+  for (const auto& r : runs) {
+    list << "export OMP_NUM_THREADS=" << n << "; d=" << shell_quote(r.dir)
+         << "; if grep -qsE '\"status\": \"(completed|converged|not_converged|failed)\"' \"$d/summary.json\"; then :; "
+         << "elif [ ! -f \"$d/checkpoint.bin\" ] && grep -qsvxE '0|5' \"$d/" << kExitCodeFile << "\"; then :; "
+         << "elif flock -n -s -E 75 \"$d/" << kLockFile << "\" true 2> /dev/null; [ $? -eq 75 ]; then "
+         << "echo \"drydem: $d is running elsewhere: skipped\" >&2; "
+         << "elif [ -f \"$d/checkpoint.bin\" ]; then exec " << exe << " run --resume \"$d\" --run.progress false; "
+         << "else exec " << exe << " run \"$d/config.toml\" --out \"$d\" --run.progress false --run.threads " << n
+         << "; fi\n";
+  }
+  return list.str();
+}
+
+// DIR/sweep.slurm: a job array, one task per run (docs/sweep.md says what it does and why).
+std::string sweep_slurm(const std::vector<RunSpec>& runs, const std::string& self, const std::string& out,
+                        int cpus) {
+  std::ostringstream sl;
+  const std::string last = std::to_string(runs.size() - 1);
+  sl << "#!/bin/bash\n"
+     << "# drydem sweep: " << runs.size() << " runs as a Slurm job array: sbatch " << shell_quote(out + "/sweep.slurm")
+     << "\n"
+     << "# Each task takes one run folder. It skips a complete or failed run, and one that another drydem\n"
+     << "# runs (drydem holds DIR/.lock); it resumes a run from its checkpoint.bin, and starts any other\n"
+     << "# with --run.threads $SLURM_CPUS_PER_TASK. The task exits with drydem's code (0 when it skips).\n"
+     << "# Slurm sends USR1 to this script 120 s before the time limit: the script passes SIGTERM to\n"
+     << "# drydem, which writes checkpoint.bin and exits with 5, and the task requeues itself\n"
+     << "# (scontrol requeue) to resume. After scancel (TERM) the run checkpoints too but is not\n"
+     << "# requeued: sbatch this file again to go on. DRYDEM_EXE in the environment runs another binary.\n"
+     << "#SBATCH --job-name=drydem-sweep\n"
+     << "#SBATCH --array=0-" << last << "\n"
+     << "#SBATCH --cpus-per-task=" << cpus << "\n"
+     << "#SBATCH --output=" << out << "/slurm-%A_%a.out\n"
+     << "#SBATCH --open-mode=append\n"
+     << "#SBATCH --requeue\n"
+     << "#SBATCH --signal=B:USR1@120\n"
+     << "set -u\n"
+     << "drydem=${DRYDEM_EXE:-" << shell_quote(self) << "}\n"
+     << "runs=(\n";
+  for (const auto& r : runs) sl << "  " << shell_quote(r.dir) << "\n";
+  sl << ")\n"
+     << "task=${SLURM_ARRAY_TASK_ID:?is not set: sbatch this file, or set it to a run index 0-" << last << "}\n"
+     << "dir=${runs[$task]:-}\n"
+     << "say() { echo \"drydem task $task: $*\"; }\n"
+     << "if [ -z \"$dir\" ]; then say \"no such run (0-" << last << ")\" >&2; exit 2; fi\n"
+     << "threads=${SLURM_CPUS_PER_TASK:-" << cpus << "}\n"
+     << "export OMP_NUM_THREADS=$threads\n"
+     << R"SH(if grep -qsE '"status": "(completed|converged|not_converged)"' "$dir/summary.json"; then
+  say "complete, skipped: $dir"
+  exit 0
+fi
+if grep -qsE '"status": "failed"' "$dir/summary.json" ||
+   { [ ! -f "$dir/checkpoint.bin" ] && grep -qsvxE '0|5' "$dir/exit_code"; }; then
+  say "failed before, not run again (delete the folder to retry): $dir"
+  exit 0
+fi
+# drydem run holds an flock on DIR/.lock while it runs.
+running() {
+  flock -n -s -E 75 "$dir/.lock" true 2> /dev/null
+  [ $? -eq 75 ]
+}
+if running; then
+  say "running in another task, skipped: $dir"
+  exit 0
+fi
+rm -f "$dir/exit_code"
+if [ -f "$dir/checkpoint.bin" ]; then
+  say "resuming $dir (start $((${SLURM_RESTART_COUNT:-0} + 1)) of this task)"
+  set -- run --resume "$dir" --run.progress false
+else
+  say "starting $dir with --run.threads $threads"
+  set -- run "$dir/config.toml" --out "$dir" --run.progress false --run.threads "$threads"
+fi
+# drydem runs in the background so that this shell can take Slurm's signals and pass them on.
+stop=
+pid=
+on_signal() {
+  stop=$1
+  if [ -n "$pid" ]; then kill -TERM "$pid" 2> /dev/null; fi
+}
+trap 'on_signal requeue' USR1
+trap 'on_signal cancel' TERM INT
+"$drydem" "$@" &
+pid=$!
+if [ -n "$stop" ]; then kill -TERM "$pid" 2> /dev/null; fi
+while :; do
+  wait "$pid"
+  code=$?
+  # Above 128 with drydem still there: a signal interrupted the wait, drydem is checkpointing.
+  if [ "$code" -le 128 ] || ! kill -0 "$pid" 2> /dev/null; then break; fi
+done
+if [ "$code" -eq 1 ] && running; then
+  say "another task started it first (drydem refused with 1), skipped: $dir"
+  exit 0
+fi
+if [ -n "$stop" ] && [ "$code" -eq 143 ]; then
+  say "drydem was still starting when TERM came: it starts again (nothing failed)"
+  code=5
+fi
+echo "$code" > "$dir/exit_code"
+say "drydem exited with $code"
+if [ "$code" -eq 5 ]; then
+  if [ "$stop" = cancel ]; then
+    say "interrupted by TERM, not requeued: sbatch again to resume from the checkpoint"
+  elif [ -n "${SLURM_ARRAY_JOB_ID:-}" ]; then
+    say "interrupted with a checkpoint: scontrol requeue ${SLURM_ARRAY_JOB_ID}_$task"
+    scontrol requeue "${SLURM_ARRAY_JOB_ID}_$task"
+  fi
+fi
+exit "$code"
+)SH";
+  return sl.str();
+}
+
+void write_index(const std::string& path, const nlohmann::json& head, const std::vector<RunSpec>& runs) {
+  nlohmann::json j = head;
+  j["runs"] = nlohmann::json::array();
+  for (const auto& r : runs) {
+    nlohmann::json p;
+    for (const auto& kv : r.params) p[kv.first] = kv.second;
+    nlohmann::json e{{"name", r.name}, {"folder", r.dir}, {"params", p}, {"status", status_name(r.status)}};
+    if (!r.message.empty()) e["message"] = r.message;
+    if (r.exit_code >= 0) e["exit_code"] = r.exit_code;
+    j["runs"].push_back(e);
+  }
+  write_atomic(path, j.dump(2) + "\n");
+}
+
+// drydem sweep --status DIR: every run of DIR/sweep.json as its folder says, written back.
+int sweep_status(const std::string& dir) {
+  const std::string index = dir + "/sweep.json";
+  nlohmann::json j;
+  {
+    std::ifstream in(index);
+    if (!in) {
+      std::fprintf(stderr, "drydem sweep: error: --status %s: no sweep.json there (drydem sweep writes it, "
+                           "--scripts-only too)\n", dir.c_str());
+      return kExitConfig;
+    }
+    try {
+      j = nlohmann::json::parse(in);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "drydem sweep: error: %s: %s\n", index.c_str(), e.what());
+      return kExitConfig;
+    }
+  }
+  if (!j.is_object() || !j.contains("runs") || !j["runs"].is_array()) {
+    std::fprintf(stderr, "drydem sweep: error: %s has no list of runs\n", index.c_str());
+    return kExitConfig;
+  }
+  std::map<RunStatus, int> count;
+  std::vector<std::pair<FolderState, std::string>> rows;
+  std::size_t width = 3;
+  for (auto& e : j["runs"]) {
+    const std::string folder = e.value("folder", "");
+    const FolderState f = folder_state(folder);
+    ++count[f.status];
+    e["status"] = status_name(f.status);
+    e.erase("message");
+    e.erase("exit_code");
+    e.erase("sim_time_s");
+    if (!f.message.empty()) e["message"] = f.message;
+    if (f.exit_code >= 0) e["exit_code"] = f.exit_code;
+    if (f.sim_time >= 0) e["sim_time_s"] = f.sim_time;
+    const std::string name = e.value("name", fs::path(folder).filename().string());
+    width = std::max(width, name.size());
+    rows.emplace_back(f, name);
+  }
+  try {
+    write_atomic(index, j.dump(2) + "\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
+    return kExitIo;
+  }
+  std::printf("drydem sweep: %zu run%s in %s\n", rows.size(), rows.size() == 1 ? "" : "s", dir.c_str());
+  for (const RunStatus s : kReported) std::printf("  %-12s %d\n", status_name(s), count[s]);
+  std::printf("\n%-12s %-*s  %-11s MESSAGE\n", "STATUS", int(width), "RUN", "SIM_TIME_S");
+  for (const auto& [f, name] : rows) {
+    char t[32] = "-";
+    if (f.sim_time >= 0) std::snprintf(t, sizeof t, "%.4g", f.sim_time);
+    std::string line = std::string(status_name(f.status)) + std::string(13 - std::strlen(status_name(f.status)), ' ') +
+                       name + std::string(width - name.size() + 2, ' ') + t + std::string(12 - std::strlen(t), ' ') +
+                       f.message;
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    std::printf("%s\n", line.c_str());
+  }
+  std::fflush(stdout);
+  if (count[RunStatus::Pending] + count[RunStatus::Running] + count[RunStatus::Interrupted] > 0)
+    return kExitSweepUnfinished;
+  return count[RunStatus::Failed] > 0 ? kExitSweepFailures : kExitOk;
+}
+
 }  // namespace
 
 int sweep_main(int argc, char** argv) {
   CLI::App app{"drydem sweep: a grid of runs, one folder each; run here or through Slurm", "drydem sweep"};
-  std::string sweep_file, out_dir = "drydem-sweep";
+  std::string sweep_file, out_dir = "drydem-sweep", status_dir;
   int jobs = 0;
   bool scripts_only = false;
-  app.add_option("sweep", sweep_file, "the sweep's TOML file (base, jobs, [grid], [set])")->required();
+  app.add_option("sweep", sweep_file, "the sweep's TOML file (base, jobs, cpus_per_task, max_phi_total, [grid], [set])");
   app.add_option("--out", out_dir, "the sweep's folder")->capture_default_str();
   app.add_option("--jobs", jobs, "runs at a time here (overrides the file's jobs)")->check(CLI::PositiveNumber);
   app.add_flag("--scripts-only", scripts_only,
                "write the run folders, sweep.slurm and runs.txt, and run nothing (for a cluster)");
+  app.add_option("--status", status_dir,
+                 "read the run folders of the sweep in DIR, update DIR/sweep.json and print a table; exit 0 when "
+                 "every run is complete, 7 while some are pending, running or interrupted, else 6 (some failed)")
+      ->type_name("DIR");
   if (const int code = parse_plain_command(app, argc, argv, "drydem sweep"); code >= 0) return code;
+  if (!status_dir.empty()) {
+    if (!sweep_file.empty() || scripts_only || jobs > 0) {
+      std::fprintf(stderr, "drydem sweep: error: --status DIR takes nothing else (the sweep's folder is DIR)\n");
+      return kExitConfig;
+    }
+    return sweep_status(status_dir);
+  }
+  if (sweep_file.empty()) {
+    std::fprintf(stderr, "drydem sweep: error: the sweep file is missing: drydem sweep SWEEP.toml, or "
+                         "drydem sweep --status DIR\n");
+    return kExitConfig;
+  }
   SweepSpec spec;
   try {
     spec = read_sweep(sweep_file);
@@ -230,13 +540,11 @@ int sweep_main(int argc, char** argv) {
     }
   }
   for (auto& r : runs) {
-    std::string state_msg;
-    const std::string state = folder_state(r.dir, state_msg);
-    if (state != "new") {
-      r.status = state;
-      r.message = state_msg;
-      continue;
-    }
+    const FolderState state = folder_state(r.dir);
+    r.status = state.status;
+    r.message = state.message;
+    r.exit_code = state.exit_code;
+    if (state.status != RunStatus::Pending) continue;
     std::vector<std::string> a{"drydem run", spec.base};
     a.insert(a.end(), r.args.begin(), r.args.end());
     std::vector<char*> av;
@@ -256,7 +564,7 @@ int sweep_main(int argc, char** argv) {
     // max_phi_total bounds a composition grid: denser ones, and the empty one, are left out.
     const double phi = cfg.phi_platelets + cfg.phi_spheres;
     if (code < 0 && spec.max_phi_total > 0 && (phi > spec.max_phi_total + 1e-9 || phi <= 0)) {
-      r.status = "excluded";
+      r.status = RunStatus::Excluded;
       continue;
     }
     if (code >= 0) {
@@ -265,7 +573,7 @@ int sweep_main(int argc, char** argv) {
         std::fprintf(stderr, "drydem sweep: error: %s\n", err.c_str());
         return kExitConfig;
       }
-      r.status = "failed";
+      r.status = RunStatus::Failed;
       r.message = "drydem run: error: " + (err.empty() ? std::string("the configuration was refused") : err);
       r.exit_code = code;
     }
@@ -280,63 +588,45 @@ int sweep_main(int argc, char** argv) {
       write_atomic(r.dir + "/summary.json", j.dump(2) + "\n");
     }
   }
-  runs.erase(std::remove_if(runs.begin(), runs.end(), [](const RunSpec& r) { return r.status == "excluded"; }),
+  runs.erase(std::remove_if(runs.begin(), runs.end(), [](const RunSpec& r) { return r.status == RunStatus::Excluded; }),
              runs.end());
   if (runs.empty()) {
     std::fprintf(stderr, "drydem sweep: error: max_phi_total leaves no run\n");
     return kExitConfig;
   }
-  // The cluster's way in: one shell line per run (start, resume, or nothing when complete).
+  // The cluster's way in: one shell line per run, and a job array of the same.
   const std::string self = fs::canonical("/proc/self/exe").string();
-  {
-    std::ostringstream list;
-    for (const auto& r : runs) {
-      const std::string d = shell_quote(r.dir);
-      list << "if [ -f " << d << "/checkpoint.bin ]; then exec " << shell_quote(self) << " run --resume " << d
-           << " --run.progress false; elif ! grep -qE '\"status\": \"(completed|converged|not_converged|failed)\"' "
-           << d << "/summary.json 2> /dev/null; then exec " << shell_quote(self) << " run " << d << "/config.toml --out "
-           << d << " --run.progress false; fi\n";
-    }
-    std::ostringstream sl;
-    sl << "#!/bin/bash\n"
-       << "# drydem sweep: " << runs.size() << " runs as a Slurm job array; sbatch " << abs_out << "/sweep.slurm\n"
-       << "# Each task runs one line of runs.txt (it resumes from a checkpoint, skips a complete run).\n"
-       << "#SBATCH --job-name=drydem-sweep\n"
-       << "#SBATCH --array=0-" << runs.size() - 1 << "\n"
-       << "#SBATCH --output=" << abs_out << "/slurm-%A_%a.out\n"
-       << "#SBATCH --signal=B:TERM@120\n"   // to drydem itself (exec): it writes a checkpoint
-       << "set -u\n"
-       << "line=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" " << shell_quote(abs_out + "/runs.txt") << ")\n"
-       << "exec bash -c \"$line\"\n";
+  try {
+    write_atomic(abs_out + "/runs.txt", runs_txt(runs, self, spec.cpus_per_task));
+    write_atomic(abs_out + "/sweep.slurm", sweep_slurm(runs, self, abs_out, spec.cpus_per_task));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
+    return kExitIo;
+  }
+  const nlohmann::json head{{"sweep_file", sweep_file}, {"base", spec.base}, {"cpus_per_task", spec.cpus_per_task}};
+  const std::string index = abs_out + "/sweep.json";
+  if (scripts_only) {
     try {
-      write_atomic(abs_out + "/runs.txt", list.str());
-      write_atomic(abs_out + "/sweep.slurm", sl.str());
+      write_index(index, head, runs);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
       return kExitIo;
     }
-  }
-  auto write_index = [&] {
-    nlohmann::json j;
-    j["sweep_file"] = sweep_file;
-    j["base"] = spec.base;
-    for (const auto& r : runs) {
-      nlohmann::json p;
-      for (const auto& kv : r.params) p[kv.first] = kv.second;
-      nlohmann::json e{{"name", r.name}, {"folder", r.dir}, {"params", p}, {"status", r.status}};
-      if (!r.message.empty()) e["message"] = r.message;
-      if (r.exit_code >= 0) e["exit_code"] = r.exit_code;
-      j["runs"].push_back(e);
-    }
-    write_atomic(abs_out + "/sweep.json", j.dump(2) + "\n");
-  };
-  if (scripts_only) {
-    write_index();
-    std::printf("drydem sweep: %zu run folders in %s; sbatch %s/sweep.slurm, or: parallel < %s/runs.txt\n",
-                runs.size(), abs_out.c_str(), abs_out.c_str(), abs_out.c_str());
+    std::printf("drydem sweep: %zu run folders in %s; sbatch %s/sweep.slurm, or: parallel -j %d < %s/runs.txt "
+                "(%d thread%s a run)\n",
+                runs.size(), abs_out.c_str(), abs_out.c_str(),
+                std::max(1, int(std::max(1u, std::thread::hardware_concurrency())) / spec.cpus_per_task),
+                abs_out.c_str(), spec.cpus_per_task, spec.cpus_per_task == 1 ? "" : "s");
     return kExitOk;
   }
-  // Here: at most `jobs` runs at a time, each with its share of the cores.
+  // Here: at most `jobs` runs at a time, each with its share of the cores. sweep.json is
+  // there from the start, so that --status can read the folders while the sweep goes.
+  try {
+    write_index(index, head, runs);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
+    return kExitIo;
+  }
   const int cores = std::max(1u, std::thread::hardware_concurrency());
   const int threads = std::max(1, cores / spec.jobs);
   g_sweep_signal = 0;
@@ -348,21 +638,22 @@ int sweep_main(int argc, char** argv) {
   bool forwarded = false;
   std::map<pid_t, std::size_t> active;
   std::size_t next = 0, done_now = 0;
-  auto todo = [&](const RunSpec& r) { return r.status == "new" || r.status == "pending" || r.status == "interrupted"; };
+  auto todo = [](const RunSpec& r) { return r.status == RunStatus::Pending || r.status == RunStatus::Interrupted; };
   for (;;) {
     while (!g_sweep_signal && int(active.size()) < spec.jobs && next < runs.size()) {
       RunSpec& r = runs[next++];
       if (!todo(r)) continue;
-      const bool resume = r.status == "interrupted";
-      std::printf("drydem sweep: %s %s\n", resume ? "resuming" : "starting", r.name.c_str());
-      std::fflush(stdout);
+      const bool resume = r.status == RunStatus::Interrupted;
       const pid_t pid = start_run(self, r, resume, threads);
       if (pid < 0) {
-        r.status = "failed";
+        r.status = RunStatus::Failed;
         r.message = std::string("fork failed: ") + std::strerror(errno);
         continue;
       }
-      r.status = "running";
+      std::printf("drydem sweep: %s %s\n", resume ? "resuming" : "starting", r.name.c_str());
+      std::fflush(stdout);
+      r.status = RunStatus::Running;
+      r.message.clear();
       active[pid] = &r - runs.data();
     }
     if (active.empty()) break;
@@ -381,36 +672,50 @@ int sweep_main(int argc, char** argv) {
     RunSpec& r = runs[it->second];
     active.erase(it);
     r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    std::string msg;
-    const std::string state = folder_state(r.dir, msg);
-    if (r.exit_code == kExitInterrupted || state == "interrupted") r.status = "interrupted";
-    else if (state == "complete") r.status = "complete";
+    if (r.exit_code == kExitIo && lock_held(r.dir)) {   // another drydem started it first: it refused (1)
+      r.status = RunStatus::Running;
+      r.exit_code = -1;
+      std::printf("drydem sweep: %s is running in another process: left to it\n", r.name.c_str());
+      std::fflush(stdout);
+      continue;
+    }
+    // Killed by the TERM passed on before it could catch it (still starting): nothing failed.
+    if (forwarded && WIFSIGNALED(st) && WTERMSIG(st) == SIGTERM) r.exit_code = kExitInterrupted;
+    try {
+      write_atomic(r.dir + "/" + kExitCodeFile, std::to_string(r.exit_code) + "\n");
+    } catch (const std::exception&) {
+    }
+    const FolderState state = folder_state(r.dir);
+    if (r.exit_code == kExitInterrupted || state.status == RunStatus::Interrupted) r.status = RunStatus::Interrupted;
+    else if (state.status == RunStatus::Complete) r.status = RunStatus::Complete;
     else {
-      r.status = "failed";
-      r.message = !msg.empty() ? msg : "exit code " + std::to_string(r.exit_code) + "; see " + r.dir + "/sweep-run.log";
+      r.status = RunStatus::Failed;
+      r.message = state.status == RunStatus::Failed && !state.message.empty()
+                      ? state.message
+                      : "exit code " + std::to_string(r.exit_code) + "; see " + r.dir + "/sweep-run.log";
     }
     ++done_now;
-    std::printf("drydem sweep: %s %s (exit %d)\n", r.status.c_str(), r.name.c_str(), r.exit_code);
+    std::printf("drydem sweep: %s %s (exit %d)\n", status_name(r.status), r.name.c_str(), r.exit_code);
     std::fflush(stdout);
   }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   try {
-    write_index();
+    write_index(index, head, runs);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
     return kExitIo;
   }
-  std::size_t complete = 0, failed = 0, interrupted = 0;
+  std::size_t complete = 0, failed = 0, to_go = 0;
   for (const auto& r : runs) {
-    complete += r.status == "complete";
-    failed += r.status == "failed";
-    interrupted += r.status == "interrupted" || r.status == "pending" || r.status == "new";
+    complete += r.status == RunStatus::Complete;
+    failed += r.status == RunStatus::Failed;
+    to_go += r.status == RunStatus::Interrupted || r.status == RunStatus::Pending || r.status == RunStatus::Running;
   }
-  std::printf("drydem sweep: %zu runs: %zu complete, %zu failed, %zu to go (%zu ran now); %s/sweep.json\n",
-              runs.size(), complete, failed, interrupted, done_now, abs_out.c_str());
+  std::printf("drydem sweep: %zu runs: %zu complete, %zu failed, %zu to go (%zu ran now); %s\n", runs.size(), complete,
+              failed, to_go, done_now, index.c_str());
   for (const auto& r : runs)
-    if (r.status == "failed") std::printf("  failed: %s: %s\n", r.dir.c_str(), r.message.c_str());
+    if (r.status == RunStatus::Failed) std::printf("  failed: %s: %s\n", r.dir.c_str(), r.message.c_str());
   if (g_sweep_signal) return kExitInterrupted;
   return failed > 0 ? kExitSweepFailures : kExitOk;
 }

@@ -1,5 +1,6 @@
 // The command line as a user meets it: configuration errors exit 2 with a message naming
-// the problem and write nothing; a CSV scene round-trips through a run.
+// the problem (and the nearest known name when one is mistyped) and write nothing; a CSV
+// scene round-trips through a run; --version, --quiet and --help say what a user expects.
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <sys/wait.h>
@@ -8,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include "scene.hpp"
+#include "suggest.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -19,8 +21,9 @@ struct Result {
   std::string output;
 };
 
-Result run_cli(const std::string& args) {
-  const std::string cmd = drydem::test::binary_path() + " " + args + " 2>&1";
+// A shell command's exit code and output (stdout and stderr).
+Result capture(const std::string& shell) {
+  const std::string cmd = shell + " 2>&1";
   Result r;
   FILE* p = popen(cmd.c_str(), "r");
   char buf[4096];
@@ -29,6 +32,8 @@ Result run_cli(const std::string& args) {
   r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
 }
+
+Result run_cli(const std::string& args) { return capture(drydem::test::binary_path() + " " + args); }
 
 fs::path scratch(const std::string& name) {
   fs::path d = fs::temp_directory_path() / ("drydem-test-cli-" + std::to_string(getpid())) / name;
@@ -301,4 +306,220 @@ TEST(Cli, AFixedStepIsComparedWithTheAdaptiveOneAndWarnedAboutWhenLarger) {
     const bool warned = r.output.find("time.dt =") != std::string::npos && r.output.find("contact bound") != std::string::npos;
     EXPECT_EQ(warned, f > 1) << r.output;
   }
+}
+
+TEST(Suggest, EditDistanceCountsASwapOfNeighboursAsOneEdit) {
+  using drydem::edit_distance;
+  EXPECT_EQ(edit_distance("run", "run"), 0u);
+  EXPECT_EQ(edit_distance("rnu", "run"), 1u);                              // a swap
+  EXPECT_EQ(edit_distance("materail.density", "material.density"), 1u);
+  EXPECT_EQ(edit_distance("kitten", "sitting"), 3u);                       // two substitutions, an insertion
+  EXPECT_EQ(edit_distance("", "abc"), 3u);
+  EXPECT_EQ(edit_distance("abc", ""), 3u);
+  EXPECT_EQ(edit_distance("RUN", "run"), 0u);                              // case-insensitive
+  EXPECT_EQ(edit_distance("ca", "abc"), 3u);   // optimal string alignment: no edit of a swapped pair
+  EXPECT_EQ(edit_distance("abcdef", "badcfe"), 3u);
+  EXPECT_EQ(edit_distance("sweep", "swep"), edit_distance("swep", "sweep"));   // symmetric
+}
+
+TEST(Suggest, NearestNameIsWithinAThirdOfTheWordOrNothing) {
+  using drydem::nearest;
+  const std::vector<std::string> commands{"run", "sweep", "build-scene", "info", "help"};
+  EXPECT_EQ(nearest("rnu", commands), std::vector<std::string>{"run"});
+  EXPECT_EQ(nearest("sweeep", commands), std::vector<std::string>{"sweep"});
+  EXPECT_EQ(nearest("bulid-scen", commands), std::vector<std::string>{"build-scene"});
+  EXPECT_TRUE(nearest("frobnicate", commands).empty());
+  EXPECT_TRUE(nearest("ls", commands).empty());
+  EXPECT_TRUE(nearest("run", commands).empty()) << "an exact name needs no suggestion";
+  const std::vector<std::string> keys{"material.density", "material.friction", "bridge.volume", "bridge.enabled",
+                                      "wall.enabled", "fluid.viscosity_water", "fluid.viscosity_air"};
+  EXPECT_EQ(nearest("materail.density", keys), std::vector<std::string>{"material.density"});
+  // The key without its section, or under the wrong one.
+  EXPECT_EQ(nearest("density", keys), std::vector<std::string>{"material.density"});
+  EXPECT_EQ(nearest("bridge.density", keys), std::vector<std::string>{"material.density"});
+  EXPECT_EQ(nearest("fluid.viscosity_watr", keys), std::vector<std::string>{"fluid.viscosity_water"});
+  EXPECT_EQ(drydem::did_you_mean("enabled", keys), "; did you mean 'bridge.enabled' or 'wall.enabled'?");
+  EXPECT_EQ(drydem::did_you_mean("materail.density", keys, "--"), "; did you mean '--material.density'?");
+  EXPECT_EQ(drydem::did_you_mean("zzzz", keys), "");
+}
+
+TEST(Cli, AMistypedSubcommandSuggestsTheNearestOne) {
+  Result r = run_cli("rnu configs/demo.toml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("unknown command 'rnu'; did you mean 'run'?"), std::string::npos) << r.output;
+  r = run_cli("bulid-scene");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("did you mean 'build-scene'?"), std::string::npos) << r.output;
+  r = run_cli("--verison");
+  EXPECT_NE(r.output.find("did you mean '--version'?"), std::string::npos) << r.output;
+  r = run_cli("frobnicate");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.output.find("did you mean"), std::string::npos) << r.output;
+}
+
+TEST(Cli, AMistypedKeySuggestsTheNearestOne) {
+  const fs::path d = scratch("mistyped");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  // On the command line, with the value apart or after '='.
+  Result r = run_cli("run " + (d / "c.toml").string() + " --materail.density 1 --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--materail.density"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("did you mean '--material.density'?"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out"));
+  r = run_cli("run " + (d / "c.toml").string() + " --run.max_tiem=1e-6 --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("did you mean '--run.max_time'?"), std::string::npos) << r.output;
+  r = run_cli("build-scene " + (d / "c.toml").string() + " --filament.phi_platelet 0.1 --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("did you mean '--filament.phi_platelets'?"), std::string::npos) << r.output;
+  // In the file: the key as the file spells it, with its section.
+  write(d / "bad.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n[material]\ndesnity = 3000\n");
+  r = run_cli("run " + (d / "bad.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("unknown key 'material.desnity' in " + (d / "bad.toml").string() +
+                          "; did you mean 'material.density'?"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(d / "out"));
+  // A key far from every known one gets no guess.
+  write(d / "far.toml", "[material]\nzzzzzzzz = 1\n");
+  r = run_cli("run " + (d / "far.toml").string() + " --out " + (d / "out").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("material.zzzzzzzz"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("did you mean"), std::string::npos) << r.output;
+  // The commands without configuration keys.
+  r = run_cli("info --jsno");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("did you mean '--json'?"), std::string::npos) << r.output;
+  write(d / "sweep.toml", "base = \"" + (d / "c.toml").string() + "\"\n[grid]\nmaterial.friction = [0.1, 0.2]\n");
+  r = run_cli("sweep " + (d / "sweep.toml").string() + " --jbos 2 --out " + (d / "sw").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("did you mean '--jobs'?"), std::string::npos) << r.output;
+}
+
+TEST(Cli, VersionFlagsPrintTheVersion) {
+  const std::string version = std::string("drydem ") + DRYDEM_VERSION + "\n";
+  for (const char* args : {"-V", "--version", "run --version", "run -V", "build-scene --version", "sweep --version",
+                           "info -V"}) {
+    const Result r = run_cli(args);
+    EXPECT_EQ(r.code, 0) << args << ": " << r.output;
+    EXPECT_EQ(r.output, version) << args;
+  }
+  EXPECT_NE(run_cli("--help").output.find("--version"), std::string::npos);
+  EXPECT_NE(run_cli("run --help").output.find("-V,--version"), std::string::npos);
+}
+
+TEST(Cli, QuietRunPrintsNoProgress) {
+  const fs::path d = scratch("quiet");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  const std::string base = "run " + (d / "c.toml").string() + " --run.max_steps 20 --run.max_time 1 --out ";
+  // Without --quiet: the start and the end on the terminal.
+  Result r = run_cli(base + (d / "loud").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 particles"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("completed: 20 steps"), std::string::npos) << r.output;
+  // With it: nothing, and run.log is as complete as before. Before the file too.
+  for (const std::string& args : {base + (d / "quiet").string() + " --quiet", base + (d / "quiet").string() + " -q",
+                                  "run --quiet " + (d / "c.toml").string() +
+                                      " --run.max_steps 20 --run.max_time 1 --out " + (d / "quiet").string()}) {
+    r = run_cli(args);
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(r.output, "") << args;
+    std::ifstream in(d / "quiet" / "run.log");
+    const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(log.find("2 particles"), std::string::npos) << log;
+    EXPECT_NE(log.find("completed: 20 steps"), std::string::npos) << log;
+  }
+  // The saved configuration is that of the run, not of the terminal: run.progress as given.
+  std::ifstream saved(d / "quiet" / "config.toml");
+  const std::string cfg((std::istreambuf_iterator<char>(saved)), std::istreambuf_iterator<char>());
+  EXPECT_NE(cfg.find("progress = false"), std::string::npos);
+  EXPECT_EQ(cfg.find("quiet ="), std::string::npos) << cfg;
+  // Warnings still reach the terminal: a fixed step far above the adaptive one.
+  r = run_cli(base + (d / "warned").string() + " --quiet --time.dt 1e-6");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: time.dt = 1e-06 s"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("completed"), std::string::npos) << r.output;
+  // On a terminal (a pseudo-terminal from script(1)) the progress line shows every half
+  // second, unless --quiet. The run goes on until SIGINT after 1.5 s (exit 5, a checkpoint).
+  if (std::system("command -v script > /dev/null 2>&1 && command -v timeout > /dev/null 2>&1") == 0) {
+    auto on_tty = [&](const std::string& out, const std::string& extra) {
+      return capture("script -qec 'timeout --preserve-status -s INT 1.5 " + drydem::test::binary_path() + " run " +
+                     (d / "c.toml").string() + " --scene.kind lattice --run.progress true --run.max_time 1 --out " +
+                     (d / out).string() + extra + "' /dev/null");
+    };
+    r = on_tty("tty", "");
+    EXPECT_EQ(r.code, 5) << r.output;
+    EXPECT_NE(r.output.find("\rdrydem: t = "), std::string::npos) << r.output;
+    r = on_tty("tty-quiet", " --quiet");
+    EXPECT_EQ(r.code, 5) << r.output;
+    EXPECT_EQ(r.output.find("drydem: t = "), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("800 particles"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("stopped by SIGINT"), std::string::npos) << "a warning: " << r.output;
+  }
+}
+
+TEST(Cli, QuietBuildSceneAndSweepPrintOnlyErrors) {
+  const fs::path d = scratch("quiet-scene");
+  // Spheres only, dense enough that the densification reports its progress.
+  write(d / "f.toml", "[scene]\nkind = \"filament\"\n[filament]\nlz = 4e-6\nbins = 1\nphi_platelets = 0\n"
+                      "phi_spheres = 0.55\n[box]\nlx = 4e-6\nly = 4e-6\n");
+  Result r = run_cli("build-scene " + (d / "f.toml").string() + " --out " + (d / "loud").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drydem: densify:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("drydem build-scene: 0 platelets"), std::string::npos) << r.output;
+  r = run_cli("build-scene " + (d / "f.toml").string() + " --quiet --out " + (d / "quiet").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, "");
+  EXPECT_TRUE(fs::exists(d / "quiet" / "report.json"));
+  // Errors are still printed.
+  r = run_cli("build-scene " + (d / "f.toml").string() + " --quiet --filament.phi_spheres 0.9 --out " +
+              (d / "bad").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("error"), std::string::npos) << r.output;
+  // A sweep's lines on what it starts and writes.
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  write(d / "sweep.toml", "base = \"" + (d / "c.toml").string() + "\"\n[grid]\nmaterial.friction = [0.1, 0.2]\n");
+  r = run_cli("sweep " + (d / "sweep.toml").string() + " --scripts-only --out " + (d / "sw").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("run folders"), std::string::npos) << r.output;
+  r = run_cli("sweep " + (d / "sweep.toml").string() + " --scripts-only --quiet --out " + (d / "swq").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, "");
+  EXPECT_TRUE(fs::exists(d / "swq" / "sweep.json"));
+}
+
+TEST(Cli, HelpShowsBooleansAsTrueOrFalse) {
+  const Result r = run_cli("run --help");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("--box.periodic BOOLEAN=true"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--drying.enabled BOOLEAN=false"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("BOOLEAN=1"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("BOOLEAN=0"), std::string::npos) << r.output;
+  // The same words go into the saved configuration.
+  const fs::path d = scratch("help-bool");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\n" + kQuiet);
+  ASSERT_EQ(run_cli("run " + (d / "c.toml").string() + " --run.max_steps 1 --quiet --out " + (d / "out").string()).code, 0);
+  std::ifstream in(d / "out" / "config.toml");
+  const std::string cfg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(cfg.find("[drying]\nenabled = false"), std::string::npos) << cfg;
+  EXPECT_NE(cfg.find("paper_rule = true"), std::string::npos) << cfg;
+}
+
+TEST(Cli, HelpShowsTheComputedDefaultsOfTheOrientationTargets) {
+  const Result r = run_cli("run --help");
+  ASSERT_EQ(r.code, 0) << r.output;
+  // The values bin_targets computes for the default 7 bins: 0.6 + 0.25 |2b/6 - 1|.
+  EXPECT_NE(r.output.find("0.6 + 0.25 t"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("(= 0.85,0.7667,0.6833,0.6,0.6833,0.7667,0.85 for the default 7 bins)"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("1 - a_xx - a_yy, for trace 1 (= 0.1,0.1833,0.2667,0.35,0.2667,0.1833,0.1"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("default: 0.05 in every bin"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("default: 0 in every bin"), std::string::npos) << r.output;
 }

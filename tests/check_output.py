@@ -89,15 +89,59 @@ with h5py.File(os.path.join(out, "run.h5"), "r") as h:
         check(np.all(np.diff(g["id"][:]) > 0), "frame %s not sorted by id" % k)
         check(np.all(g["body"][:] == -1), "free spheres must have body -1")
         check(np.allclose(g["radius"][:], 0.25e-6), "radius")
+        for vec, comps in [("position", "xyz"), ("velocity", ["vx", "vy", "vz"]),
+                           ("angular_velocity", ["wx", "wy", "wz"]), ("force", ["fx", "fy", "fz"])]:
+            check(vec in g and g[vec].shape == (48, 3), "frames/%s/%s missing or not (48, 3)" % (k, vec))
+            if vec in g:
+                check(np.array_equal(g[vec][:], np.stack([g[c][:] for c in comps], 1)),
+                      "frames/%s/%s differs from its components" % (k, vec))
+        check("p" in g and np.all(g["p"][:] == 0), "frames/%s/p must be zero for free spheres" % k)
+    # The file describes itself: root attributes, a unit on every dataset, compressed frames.
+    for a in ["drydem_version", "commit", "backend", "precision", "config", "box_lo", "box_hi", "periodic",
+              "compression"]:
+        check(a in h.attrs, "root attribute %s missing" % a)
+    check(h.attrs.get("backend") == s["backend"] and h.attrs.get("precision") == s["precision"],
+          "root backend/precision differ from summary.json")
+    check(np.allclose(h.attrs.get("box_hi", [0, 0, 0])[:2], [2.4e-6, 2.4e-6]), "box_hi")
+    check(list(h.attrs.get("periodic", [])) == [1, 1, 0], "periodic")
+    with open(os.path.join(out, "config.toml")) as f:
+        check(h.attrs.get("config") == f.read(), "root attribute config differs from config.toml")
+    datasets = []
+    h.visititems(lambda name, obj: datasets.append((name, obj)) if isinstance(obj, h5py.Dataset) else None)
+    check(len(datasets) > 100, "only %d datasets" % len(datasets))
+    for name, d in datasets:
+        check("units" in d.attrs, "dataset %s has no units attribute" % name)
+        if d.is_virtual:
+            # The components (x, vx, ...) are views of a column of the vector beside them.
+            srcs = d.virtual_sources()
+            check(len(srcs) == 1 and srcs[0].file_name == "." and h[srcs[0].dset_name].compression == "gzip",
+                  "virtual dataset %s is not a view of a compressed vector in this file" % name)
+        else:
+            check(d.compression == "gzip" and d.shuffle, "dataset %s is not compressed with shuffle" % name)
+    check(h["frames"][frames[0]]["vx"].attrs.get("units") == "m/s", "units of vx")
+    check(h["series"]["kinetic_energy"].attrs.get("units") == "J", "units of kinetic_energy")
     # The spheres start moving: the frames hold the evolving state, not copies of the first.
     check(np.abs(h["frames"][frames[-1]]["x"][:] - h["frames"][frames[0]]["x"][:]).max() > 1e-10, "no motion")
 
     root = ET.parse(os.path.join(out, "run.xdmf")).getroot()
-    grids = root.findall("./Domain/Grid/Grid")
+    grids = root.findall("./Domain/Grid[@Name='particles']/Grid")
+    check(root.find("./Domain/Grid[@Name='platelets']") is None, "a platelet grid without platelets")
     check(len(grids) == len(frames), "xdmf frames %d vs h5 %d" % (len(grids), len(frames)))
     for item in root.iter("DataItem"):
         fname, path = item.text.strip().split(":")
         check(fname == "run.h5" and path in h, "xdmf refers to missing " + item.text)
+
+# output.compression = 0 writes the same values contiguous and uncompressed; a bad level is refused.
+out0 = os.path.join(work, "out0")
+p = subprocess.run([binary, "run", cfg, "--out", out0, "--output.compression", "0"], capture_output=True, text=True)
+check(p.returncode == 0, "compression 0: exit %d" % p.returncode)
+with h5py.File(os.path.join(out, "run.h5"), "r") as h, h5py.File(os.path.join(out0, "run.h5"), "r") as h0:
+    g, g0 = h["frames/1"], h0["frames/1"]
+    check(g0["position"].compression is None and g0["position"].chunks is None, "compression 0 still compresses")
+    check(all(np.array_equal(g[f][:], g0[f][:]) for f in ["x", "vx", "force", "id"]), "compression changes values")
+p = subprocess.run([binary, "run", cfg, "--out", os.path.join(work, "bad"), "--output.compression", "12"],
+                   capture_output=True, text=True)
+check(p.returncode == 2 and "output.compression" in p.stderr, "compression 12 accepted: " + p.stderr)
 
 if failures:
     print("FAILED:\n  " + "\n  ".join(failures))

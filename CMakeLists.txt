@@ -31,6 +31,9 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
+# Debian's libxxhash-dev: the checkpoints' checksum (XXH3-64).
+find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)
+find_library(XXHASH_LIBRARY xxhash REQUIRED)
 
 # One set of flags decides the backend; kernels/ is compiled with them, host/ links the result.
 set(DRYDEM_OMP_FLAGS -fopenmp)
@@ -106,19 +109,30 @@ add_library(drydem_host STATIC
   host/start_config.cpp
   host/densify.cpp
   host/checkpoint.cpp
+  host/folder_lock.cpp
   host/engine.cpp
   host/output.cpp
   host/run.cpp
   host/info.cpp
   host/build_scene.cpp
+  host/lammps.cpp
   host/sweep.cpp)
 set_source_files_properties(host/run.cpp PROPERTIES COMPILE_OPTIONS "-Wno-unused-label")
 target_include_directories(drydem_host PUBLIC host ${HDF5_INCLUDE_DIRS})
 target_link_libraries(drydem_host PUBLIC drydem_core Eigen3::Eigen CLI11::CLI11
-                      nlohmann_json::nlohmann_json spdlog::spdlog ${HDF5_C_LIBRARIES})
+                      nlohmann_json::nlohmann_json spdlog::spdlog ${HDF5_C_LIBRARIES} ${XXHASH_LIBRARY})
 # Every executable that links drydem_host gets the kernel objects linked in directly.
 target_sources(drydem_host INTERFACE $<TARGET_OBJECTS:drydem_kernels>)
 add_dependencies(drydem_host drydem_kernels)
+
+# The commit of the source, for run.h5's root attributes (refreshed at every configure, which
+# scripts/build runs each time); only output.cpp sees it, so a new commit recompiles one file.
+execute_process(COMMAND git -C "${PROJECT_SOURCE_DIR}" describe --always --dirty --abbrev=12
+                OUTPUT_VARIABLE DRYDEM_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT DRYDEM_COMMIT)
+  set(DRYDEM_COMMIT "unknown")
+endif()
+set_source_files_properties(host/output.cpp PROPERTIES COMPILE_DEFINITIONS "DRYDEM_COMMIT=\"${DRYDEM_COMMIT}\"")
 
 add_executable(drydem host/main.cpp)
 target_link_libraries(drydem PRIVATE drydem_host)

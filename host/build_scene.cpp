@@ -11,6 +11,7 @@
 #include "config.hpp"
 #include "engine.hpp"
 #include "output.hpp"
+#include "folder_lock.hpp"
 #include "start_config.hpp"
 
 namespace drydem {
@@ -81,7 +82,9 @@ int build_scene_main(int argc, char** argv) {
                          {"placed_error_frobenius", br.placed_error}});
   }
   try {
+    FolderLock lock(out_dir);
     RunOutput out(out_dir, "scene");
+    out.set_meta(cfg, resolved);
     out.frame(eng->snapshot());
     out.finish(true);
     write_scene_csv(out_dir + "/spheres.csv", scene);
@@ -92,11 +95,12 @@ int build_scene_main(int argc, char** argv) {
     std::fprintf(stderr, "drydem build-scene: error: %s\n", e.what());
     return kExitIo;
   }
-  std::printf("drydem build-scene: %d platelets (%lld DEM particles) and %lld spheres in %.4g x %.4g x %.4g m; "
-              "phi_Pl %.4f (target %.4f), phi_Sp %.4f (target %.4f); worst overlap %.3g R; %.2f s; in %s\n",
-              rep.platelets, rep.platelet_particles, rep.spheres, rep.lx, rep.ly, rep.lz, rep.phi_platelets,
-              rep.phi_platelets_target, rep.phi_spheres, rep.phi_spheres_target,
-              double(eng->last_pair().max_overlap_ratio), rep.seconds, out_dir.c_str());
+  if (!cfg.quiet)
+    std::printf("drydem build-scene: %d platelets (%lld DEM particles) and %lld spheres in %.4g x %.4g x %.4g m; "
+                "phi_Pl %.4f (target %.4f), phi_Sp %.4f (target %.4f); worst overlap %.3g R; %.2f s; in %s\n",
+                rep.platelets, rep.platelet_particles, rep.spheres, rep.lx, rep.ly, rep.lz, rep.phi_platelets,
+                rep.phi_platelets_target, rep.phi_spheres, rep.phi_spheres_target,
+                double(eng->last_pair().max_overlap_ratio), rep.seconds, out_dir.c_str());
   return kExitOk;
 }
 

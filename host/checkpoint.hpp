@@ -84,10 +84,14 @@ class BlobReader {
   std::size_t at_ = 0;
 };
 
-// Writes bytes to path through path.tmp, fsync and rename; throws OutputError with a message
-// that says the previous checkpoint (if any) is intact.
+// Writes bytes and a footer (tag, length, XXH3-64 of the bytes) to path through path.tmp,
+// fsync and rename; throws OutputError with a message that says the previous checkpoint (if
+// any) is intact.
 void write_checkpoint_file(const std::string& path, const std::string& bytes);
-// Reads a whole file; throws CheckpointError when it is missing or unreadable.
+// Reads a whole file and returns the bytes before its footer; throws CheckpointError when it is
+// missing or unreadable, or when the length or the checksum differ from the footer's.
 std::string read_checkpoint_file(const std::string& path);
+// XXH3-64 of bytes (also the resolved configuration's hash in a checkpoint).
+std::uint64_t checksum(const std::string& bytes);
 
 }  // namespace drydem

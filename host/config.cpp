@@ -1,5 +1,9 @@
 #include "config.hpp"
+#include "start_config.hpp"
+#include <charconv>
 #include <cmath>
+#include <iterator>
+#include <toml++/toml.h>
 #include <map>
 #include <cstdio>
 #include <sstream>
@@ -32,27 +36,126 @@ const CLI::Validator kAtLeastOne = number_check(">= 1", [](double v) { return v 
 
 }  // namespace
 
+namespace {
+
+// What an option takes, from CLI11's type name: a string, a boolean, an integer, a number or a
+// list of numbers (the orientation targets).
+enum class Want { Text, Bool, Int, Real, List };
+
+Want wanted(const CLI::Option* o) {
+  if (o->get_expected_max() > 1) return Want::List;
+  const std::string t = o->get_type_name();
+  if (t.rfind("TEXT", 0) == 0) return Want::Text;
+  if (t.rfind("BOOLEAN", 0) == 0) return Want::Bool;
+  if (t.rfind("INT", 0) == 0 || t.rfind("UINT", 0) == 0) return Want::Int;
+  return Want::Real;
+}
+
+std::string at(const toml::source_region& r) {
+  return "line " + std::to_string(r.begin.line) + ", column " + std::to_string(r.begin.column);
+}
+
+const char* kind(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a floating-point number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    default: return "a date or time";
+  }
+}
+
+[[noreturn]] void refuse(const toml::node& n, const std::string& what) {
+  throw CLI::ParseError(at(n.source()) + ": " + what, CLI::ExitCodes::ConversionError);
+}
+
+// A value as the text CLI11 parses for an option that wants w; anything else is an error
+// naming the line, the column, the key, what it wants and what it got.
+std::string scalar(const toml::node& n, Want w, const std::string& key) {
+  switch (w) {
+    case Want::Text:
+      if (const auto* v = n.as_string()) return v->get();
+      refuse(n, "expected a string (in quotes) for " + key + ", got " + kind(n));
+    case Want::Bool:
+      if (const auto* v = n.as_boolean()) return v->get() ? "true" : "false";
+      refuse(n, "expected true or false for " + key + ", got " + kind(n));
+    case Want::Int:
+      if (const auto* v = n.as_integer()) return std::to_string(v->get());
+      refuse(n, "expected an integer for " + key + ", got " + kind(n));
+    default:
+      if (const auto* v = n.as_integer()) return std::to_string(v->get());
+      if (const auto* v = n.as_floating_point()) return number_text(v->get());
+      refuse(n, "expected a number for " + key + ", got " + kind(n));
+  }
+}
+
+}  // namespace
+
+std::string number_text(double v) {
+  char b[64];
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
 std::vector<CLI::ConfigItem> FlatToml::from_config(std::istream& input) const {
+  const std::string doc((std::istreambuf_iterator<char>(input)), std::istreambuf_iterator<char>());
+  toml::table t;
+  try {
+    t = toml::parse(doc);
+  } catch (const toml::parse_error& e) {
+    throw CLI::ParseError(at(e.source()) + ": " + std::string(e.description()) + " (not valid TOML)",
+                          CLI::ExitCodes::ConversionError);
+  }
   std::vector<CLI::ConfigItem> out;
-  for (auto& item : CLI::ConfigTOML::from_config(input)) {
-    if (item.name == "++" || item.name == "--") continue;   // section markers
-    std::string full;
-    for (const auto& p : item.parents) full += p + ".";
-    item.name = full + item.name;
-    item.parents.clear();
-    out.push_back(std::move(item));
+  for (auto&& [section, node] : t) {
+    const std::string sec(section.str());
+    if (node.is_array_of_tables())
+      refuse(node, "[[" + sec + "]] is an array of tables; a configuration section is one table: [" + sec + "]");
+    CLI::ConfigItem item;
+    if (!node.is_table()) {   // a key outside any section: CLI11 reports it as unknown
+      item.name = sec;
+      item.inputs = {"?"};
+      out.push_back(item);
+      continue;
+    }
+    for (auto&& [k, v] : *node.as_table()) {
+      const std::string key = sec + "." + std::string(k.str());
+      if (v.is_table() || v.is_array_of_tables())
+        refuse(v, key + " is a table; keys are one level deep: [section] key = value");
+      item = CLI::ConfigItem();
+      item.name = key;
+      const CLI::Option* o = app_ ? app_->get_option_no_throw("--" + key) : nullptr;
+      if (!o) {   // unknown: CLI11 names it, with the nearest known key
+        item.inputs = {"?"};
+        out.push_back(item);
+        continue;
+      }
+      const Want w = wanted(o);
+      if (const auto* a = v.as_array()) {
+        if (w != Want::List) refuse(v, "expected a single value for " + key + ", got an array");
+        const Want elem = std::string(o->get_type_name()).rfind("TEXT", 0) == 0 ? Want::Text : Want::Real;
+        for (const auto& e : *a) item.inputs.push_back(scalar(e, elem, key));
+      } else {
+        if (w == Want::List) refuse(v, "expected an array [a, b, ...] for " + key + ", got " + kind(v));
+        item.inputs = {scalar(v, w, key)};
+      }
+      out.push_back(std::move(item));
+    }
   }
   return out;
 }
 
 void add_config_options(CLI::App& app, Config& c) {
-  app.config_formatter(std::make_shared<FlatToml>());
+  app.config_formatter(std::make_shared<FlatToml>(&app));
   app.allow_config_extras(false);
   auto opt = [&](const char* name, auto& var, const char* help) {
     return app.add_option(name, var, help)->capture_default_str();
   };
+  // A boolean's default as the word a file takes (CLI11 would show 1 or 0).
   auto flag = [&](const char* name, bool& var, const char* help) {
-    return app.add_option(name, var, help)->capture_default_str();
+    return app.add_option(name, var, help)->default_str(var ? "true" : "false");
   };
   opt("--scene.kind", c.scene_kind, "scene source: file (CSVs of particles and bodies), lattice or filament")
       ->check(CLI::IsMember({"file", "lattice", "filament"}));
@@ -75,12 +178,39 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--scene.lattice_speed", c.lattice_speed, "random initial velocity scale, m/s")->check(kNonNegative);
   opt("--filament.lz", c.lz, "RVE height (filament diameter), m")->check(kPositive);
   opt("--filament.bins", c.bins, "bins along z with their own target orientation tensor")->check(kAtLeastOne);
-  for (auto [key, vec] : {std::pair{"--filament.a_xx", &c.a_xx}, std::pair{"--filament.a_yy", &c.a_yy},
-                          std::pair{"--filament.a_zz", &c.a_zz}, std::pair{"--filament.a_xy", &c.a_xy},
-                          std::pair{"--filament.a_xz", &c.a_xz}, std::pair{"--filament.a_yz", &c.a_yz}})
-    app.add_option(key, *vec, "target orientation tensor entry per bin (1 or filament.bins values)")
-        ->delimiter(',')
-        ->check(kFinite);
+  // Unset, the targets are computed per bin (bin_targets); the help shows the rule and its
+  // values for the default bins, from the same function.
+  const std::vector<Eigen::Matrix3d> targets = bin_targets(Config{});
+  auto computed = [&](int i, int j) {
+    std::string v;
+    char b[32];
+    for (const auto& A : targets) {
+      std::snprintf(b, sizeof b, "%s%.4g", v.empty() ? "" : ",", A(i, j));
+      v += b;
+    }
+    return v;
+  };
+  const std::string nb = std::to_string(Config{}.bins);
+  const std::string per_bin = "target orientation tensor entry per bin, from the plate up (1 or filament.bins values)";
+  const std::string rule_xx = "0.6 + 0.25 t for bin b = 0 ... bins-1, t = |2b/(bins-1) - 1|: 1 at the outer bins, 0 at the centre";
+  struct Target {
+    const char* key;
+    std::vector<double>* vec;
+    int i, j;
+    std::string rule;
+  };
+  for (const Target& t : {Target{"--filament.a_xx", &c.a_xx, 0, 0, rule_xx}, Target{"--filament.a_yy", &c.a_yy, 1, 1, ""},
+                          Target{"--filament.a_zz", &c.a_zz, 2, 2, "1 - a_xx - a_yy, for trace 1"},
+                          Target{"--filament.a_xy", &c.a_xy, 0, 1, ""}, Target{"--filament.a_xz", &c.a_xz, 0, 2, ""},
+                          Target{"--filament.a_yz", &c.a_yz, 1, 2, ""}}) {
+    const std::string values = computed(t.i, t.j);
+    std::string help = per_bin + "; default: ";
+    if (t.rule.empty())   // the same in every bin
+      help += values.substr(0, values.find(',')) + " in every bin";
+    else
+      help += "computed from the bin, " + t.rule + " (= " + values + " for the default " + nb + " bins)";
+    app.add_option(t.key, *t.vec, help)->delimiter(',')->check(kFinite);
+  }
   opt("--filament.phi_platelets", c.phi_platelets, "platelet volume fraction")->check(kFraction);
   opt("--filament.phi_spheres", c.phi_spheres, "sphere volume fraction")->check(kFraction);
   opt("--filament.sphere_radius", c.sphere_radius, "sphere radius, m")->check(kPositive);
@@ -143,6 +273,8 @@ void add_config_options(CLI::App& app, Config& c) {
       ->check(kNonNegative);
   opt("--output.frame_interval", c.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);
   opt("--output.series_interval", c.series_interval, "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
+  opt("--output.compression", c.compression, "gzip level (with shuffle) of run.h5's chunked datasets, 0 to 9 (0: none)")
+      ->check(number_check("an integer in [0, 9]", [](double v) { return v >= 0 && v <= 9 && v == std::floor(v); }));
 }
 
 void validate(const Config& c) {
@@ -197,6 +329,27 @@ Features features(const Config& c) {
   return f;
 }
 
+namespace {
+
+// A number as TOML writes it: the shortest text that reads back as the same double (".5" or
+// "1e7" from the command line are not all valid TOML), an integer as an integer.
+std::string toml_number(const std::string& text, const std::string& type) {
+  try {
+    std::size_t pos = 0;
+    if (type.rfind("INT", 0) == 0 || type.rfind("UINT", 0) == 0) {
+      const long long i = std::stoll(text, &pos);
+      if (pos == text.size()) return std::to_string(i);
+    } else {
+      const double d = std::stod(text, &pos);
+      if (pos == text.size()) return number_text(d);
+    }
+  } catch (...) {
+  }
+  return text;
+}
+
+}  // namespace
+
 std::string resolved_toml(const CLI::App& app) {
   // Written by hand: CLI11's writer would emit dotted names with --config itself. Keys are
   // grouped by section in the order the sections first appear.
@@ -211,18 +364,20 @@ std::string resolved_toml(const CLI::App& app) {
     if (o->get_expected_max() > 1) {   // a list: every value, or nothing when unset
       if (o->results().empty()) continue;
       std::string list;
-      for (const auto& r : o->results()) list += (list.empty() ? "" : ", ") + r;
+      for (const auto& r : o->results()) list += (list.empty() ? "" : ", ") + toml_number(r, type);
       if (!body.count(sec)) order.push_back(sec);
       body[sec] += key + " = [" + list + "]\n";
       continue;
     }
     std::string v = o->count() ? o->results().back() : o->get_default_str();
     if (type.rfind("TEXT", 0) == 0) {
-      std::string q;
-      for (char ch : v) q += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
-      v = "\"" + q + "\"";
+      std::ostringstream q;   // quoted and escaped as TOML (toml++), so that any path reads back
+      q << toml::value<std::string>(v);
+      v = q.str();
     } else if (type.rfind("BOOLEAN", 0) == 0) {
       v = (v == "1" || v == "true" || v == "yes" || v == "on") ? "true" : "false";
+    } else {
+      v = toml_number(v, type);
     }
     if (!body.count(sec)) order.push_back(sec);
     body[sec] += key + " = " + v + "\n";

@@ -16,6 +16,8 @@ struct ConfigError : std::runtime_error {
 
 struct Config {
   std::string config_file;
+  bool quiet = false;                // --quiet (not a key): only warnings and errors on the terminal
+  bool overwrite = false;            // --overwrite (not a key): a fresh run may replace an interrupted one
   // [scene]
   std::string scene_kind = "file";   // "file" or "lattice"
   std::string scene_file;            // CSV of particles (scene.kind = "file")
@@ -95,6 +97,7 @@ struct Config {
   // [output]
   double frame_interval = 0;         // s between frames; 0: first and last only
   double series_interval = 0;        // s between series samples; 0: every 100 steps
+  int compression = 4;               // gzip level of run.h5's datasets (with shuffle), 0: none
 };
 
 // Registers every key on app (used by `run` and `info --scene`).
@@ -107,10 +110,19 @@ Features features(const Config& cfg);
 // The TOML text of every key with its value (saved with each run).
 std::string resolved_toml(const CLI::App& app);
 
-// CLI11's TOML reader with [section] key = v flattened to the option --section.key.
+// TOML 1.0 (toml++) read strictly into CLI11's options: [section] key = v becomes the option
+// --section.key, a value of the wrong type, a key given twice, an array of tables or invalid
+// TOML is an error naming the line and the column (CLI::ParseError).
 class FlatToml : public CLI::ConfigTOML {
  public:
+  explicit FlatToml(const CLI::App* app = nullptr) : app_(app) {}
   std::vector<CLI::ConfigItem> from_config(std::istream& input) const override;
+
+ private:
+  const CLI::App* app_;
 };
+
+// The shortest decimal text that reads back as v (std::to_chars).
+std::string number_text(double v);
 
 }  // namespace drydem

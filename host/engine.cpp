@@ -131,6 +131,7 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
     ztop = std::max(ztop, b.z + r);
   }
   mmin_ = 4.0 / 3.0 * kPiD * cfg.density * rmin_ * rmin_ * rmin_;
+  check_derived(sc);
   extra_cut_ = feat_.bridges ? double(cp_.d_rupt) : 0.0;
   front_start_ = cfg.front_start >= 0 ? cfg.front_start : ztop;
   const double reach = 2 * rmax_ + extra_cut_ + cfg.skin;
@@ -166,8 +167,53 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   if (feat_.bodies) {
     merge(kick_, body_kick(feat_, bodies_.view(), s0));
   }
-  if (kick_.nonfinite > 0) throw ConfigError("scene: the start configuration has non-finite positions, velocities or forces");
+  if (kick_.nonfinite > 0) {
+    // Name the first particle (or body) and the quantity, as a run's failure would.
+    try {
+      check_finite();
+    } catch (const NonFiniteError& e) {
+      throw ConfigError(std::string("scene: the start state is not finite: ") + e.what() +
+                        " (check material.density, material.youngs_modulus and the scene's radii and velocities)");
+    }
+  }
+  if (!std::isfinite(kick_.kinetic) || !std::isfinite(kick_.a_max) || !std::isfinite(kick_.v_max)) {
+    char m[400];
+    std::snprintf(m, sizeof m,
+                  "scene: the start state's kinetic energy (%g J), largest acceleration (%g m/s^2) or speed (%g m/s) "
+                  "is not finite in %s precision: material.density = %g kg/m^3 and the radii %g to %g m give masses "
+                  "of %g to %g kg",
+                  double(kick_.kinetic), double(kick_.a_max), double(kick_.v_max), sizeof(Real) == 8 ? "double" : "float",
+                  cfg.density, rmin_, rmax_, mmin_, 4.0 / 3.0 * kPiD * cfg.density * rmax_ * rmax_ * rmax_);
+    throw ConfigError(m);
+  }
   choose_dt();
+}
+
+// Masses, inertias and the contact stiffness of the extreme radii must be finite, non-zero
+// numbers in the build's precision, with their inverses: else name the keys that made them.
+void Engine::check_derived(const Scene& sc) {
+  auto bad = [](double v) {
+    const Real r = Real(v), inv = Real(1.0 / v);
+    return !(std::isfinite(v) && v > 0 && std::isfinite(r) && r > 0 && std::isfinite(inv) && inv > 0 &&
+             std::isfinite(double(r) * double(r)));
+  };
+  for (const double R : {rmin_, rmax_}) {
+    const double m = 4.0 / 3.0 * kPiD * cfg_.density * R * R * R, I = 0.4 * m * R * R;
+    const double k = double(cp_.E_eff) * std::sqrt(R / 2);   // Hertz stiffness scale of two such spheres, N/m^1.5
+    const char* what = bad(m) ? "mass" : bad(I) ? "moment of inertia" : bad(k) ? "Hertz stiffness" : nullptr;
+    if (!what) continue;
+    char msg[400];
+    std::snprintf(msg, sizeof msg,
+                  "material.density = %g kg/m^3, material.youngs_modulus = %g Pa and the radius %g m give a %s "
+                  "(mass %g kg, inertia %g kg m^2, stiffness %g N/m^1.5) that is not a finite, non-zero %s number "
+                  "with a finite inverse",
+                  cfg_.density, cfg_.youngs_modulus, R, what, m, I, k, sizeof(Real) == 8 ? "double" : "float");
+    throw ConfigError(msg);
+  }
+  for (const auto& sh : sc.shapes)
+    if (bad(sh.mass) || bad(sh.inertia[0]) || bad(sh.inertia[1]) || bad(sh.inertia[2]))
+      throw ConfigError("material.density = " + std::to_string(cfg_.density) + " kg/m^3 gives platelet shape " + sh.name +
+                        " a mass or inertia that is not a finite, non-zero number");
 }
 
 double Engine::front_z() const {

@@ -100,6 +100,7 @@ class Engine {
   void choose_dt();
   double adaptive_dt(DtBound& which) const;   // the smallest bound of docs/model.md section 7
   void check_finite();
+  void check_derived(const Scene& sc);
   void update_members();
   void setup_bodies(const Scene& scene, Index first);
 

@@ -15,8 +15,12 @@
 #include "config.hpp"
 #include "diagnostics.hpp"
 #include "shapes.hpp"
+#include "suggest.hpp"
 #include "engine.hpp"
 #include "output.hpp"
+#include "folder_lock.hpp"
+#include <map>
+#include <sstream>
 
 namespace drydem {
 namespace {
@@ -38,14 +42,18 @@ std::vector<std::pair<std::string, double>> series_row(const Engine& e) {
           {"dt_bound", double(static_cast<int>(e.last_bound()))}};
 }
 
-// Rewrites `CONFIG.toml` (the first bare argument) as `--config CONFIG.toml`.
+// Rewrites `CONFIG.toml` (the first bare argument, not the value of an option before it) as
+// `--config CONFIG.toml`.
 std::vector<std::string> with_config_flag(int argc, char** argv) {
   std::vector<std::string> a;
   bool done = false;
+  auto takes_value = [](const std::string& o) {
+    return o.rfind("--", 0) == 0 && o.find('=') == std::string::npos && o != "--quiet" && o != "--help" &&
+           o != "--version";
+  };
   for (int i = 1; i < argc; ++i) {
     std::string s = argv[i];
-    if (!done && !s.empty() && s[0] != '-' && (i == 1 || std::string(argv[i - 1]).rfind("--", 0) != 0 ||
-                                                std::string(argv[i - 1]).find('=') != std::string::npos)) {
+    if (!done && !s.empty() && s[0] != '-' && (i == 1 || !takes_value(argv[i - 1]))) {
       a.push_back("--config");
       done = true;
     }
@@ -54,12 +62,36 @@ std::vector<std::string> with_config_flag(int argc, char** argv) {
   return a;
 }
 
-std::string explain(const CLI::ParseError& e, const std::string& config) {
+// The long names of app's options without their dashes; keys_only: only `section.key` ones.
+std::vector<std::string> option_names(const CLI::App& app, bool keys_only) {
+  std::vector<std::string> names;
+  for (const CLI::Option* o : app.get_options())
+    for (const auto& n : o->get_lnames())
+      if (!keys_only || n.find('.') != std::string::npos) names.push_back(n);
+  return names;
+}
+
+// For the arguments CLI11 did not expect: the known option nearest to the first unknown one,
+// "; did you mean '--material.density'?" for --materail.density, or "".
+std::string unexpected_hint(const CLI::App& app) {
+  const std::vector<std::string> names = option_names(app, false);
+  for (const auto& a : app.remaining())
+    if (a.size() > 2 && a.rfind("--", 0) == 0) return did_you_mean(a.substr(2, a.find('=') - 2), names, "--");
+  return std::string();
+}
+
+std::string explain(const CLI::ParseError& e, const std::string& config, const CLI::App& app) {
   std::string m = e.what();
+  if (m.rfind("line ", 0) == 0) return config + ": " + m;   // FlatToml: where in the file, and what
   const std::string unk = "INI was not able to parse ";
-  if (m.rfind(unk, 0) == 0) return "unknown key '" + m.substr(unk.size()) + "' in " + config;
+  if (m.rfind(unk, 0) == 0) {
+    const std::string key = m.substr(unk.size());
+    return "unknown key '" + key + "' in " + config + did_you_mean(key, option_names(app, true));
+  }
   return m;
 }
+
+const std::string kVersion = std::string("drydem ") + DRYDEM_VERSION;
 
 volatile std::sig_atomic_t g_signal = 0;
 extern "C" void on_signal(int sig) { g_signal = sig; }
@@ -72,14 +104,74 @@ struct LoopState {
   int threads = 0;
 };
 
-constexpr char kMagic[16] = "drydem-ckpt-v3";   // v3: the start bottom, the fixed-step ratio
+// v4: a checksum footer (checkpoint.cpp) and the resolved configuration with its hash.
+constexpr char kMagic[16] = "drydem-ckpt-v4";
 
-std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const RunOutput& out, const LoopState& ls) {
+// The keys --resume may change; every other key must be as the checkpoint saved it.
+const char* const kResumableKeys[] = {"run.max_time", "run.checkpoint_interval", "run.progress"};
+
+bool resumable(const std::string& key) {
+  for (const char* k : kResumableKeys)
+    if (key == k) return true;
+  return false;
+}
+
+// `section.key` -> its value text, from the resolved TOML that resolved_toml() writes.
+std::map<std::string, std::string> resolved_values(const std::string& text) {
+  std::map<std::string, std::string> v;
+  std::istringstream in(text);
+  std::string line, section;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      section = line.substr(1, line.find(']') - 1);
+      continue;
+    }
+    const auto eq = line.find(" = ");
+    if (eq == std::string::npos) continue;
+    v[(section.empty() ? "" : section + ".") + line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  return v;
+}
+
+// The model a checkpoint belongs to: the resolved configuration without the resumable keys.
+std::string model_text(const std::string& resolved) {
+  std::string m;
+  for (const auto& [k, v] : resolved_values(resolved))
+    if (!resumable(k)) m += k + " = " + v + "\n";
+  return m;
+}
+
+// Throws CheckpointError naming the first key that differs between the checkpoint's
+// configuration and this one (the resumable keys aside).
+void check_same_model(const std::string& saved, std::uint64_t saved_hash, const std::string& now,
+                      const std::string& dir) {
+  if (checksum(model_text(now)) == saved_hash) return;
+  const auto a = resolved_values(saved), b = resolved_values(now);
+  std::string keys;
+  for (const auto& [k, v] : a) {
+    if (resumable(k)) continue;
+    const auto it = b.find(k);
+    const std::string w = it == b.end() ? "(absent)" : it->second;
+    if (w != v) keys += (keys.empty() ? "" : "; ") + k + " was " + v + ", is now " + w;
+  }
+  for (const auto& [k, v] : b)
+    if (!resumable(k) && !a.count(k)) keys += (keys.empty() ? "" : "; ") + k + " is new (" + v + ")";
+  throw CheckpointError("the configuration differs from the one the checkpoint ran with (" +
+                        (keys.empty() ? std::string("a key's text changed") : keys) + " in " + dir +
+                        "/config.toml); only run.max_time, run.checkpoint_interval and run.progress may change on "
+                        "--resume. Undo the change, or start a new run");
+}
+
+std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const RunOutput& out, const LoopState& ls,
+                             const std::string& resolved) {
   Blob b;
   for (char c : kMagic) b.put(c);
   b.put(std::string(DRYDEM_BACKEND_NAME));
   b.put(static_cast<int>(sizeof(Real)));
   b.put(ls.threads);
+  b.put(resolved);
+  b.put(checksum(model_text(resolved)));
   E.save(b);
   diag.save(b);
   out.save(b);
@@ -132,35 +224,68 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   LoopState ls;
   std::unique_ptr<RunOutput> out;
   std::shared_ptr<spdlog::logger> log;
+  std::unique_ptr<FolderLock> lock;
   try {
     if (resume) {
       int threads = 0;
+      std::string saved;
+      std::uint64_t saved_hash = 0;
       ck->get(threads);
+      ck->get(saved);
+      ck->get(saved_hash);
+      check_same_model(saved, saved_hash, resolved, out_dir);
       E.load(*ck);
       diag.load(*ck);
+      if (!(cfg.max_time > E.time())) {
+        char m[320];
+        std::snprintf(m, sizeof m, "run.max_time = %.9g s is not after the checkpoint's time %.9g s, so the run would "
+                      "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg.max_time, E.time());
+        throw CheckpointError(m);
+      }
+      // Nothing in the folder changes before this: another drydem there is refused untouched.
+      lock = std::make_unique<FolderLock>(out_dir);
       out = std::make_unique<RunOutput>(out_dir, *ck);
+      out->set_meta(cfg, resolved);
+      write_atomic(out_dir + "/config.toml", resolved);   // the resumable keys as they are now
       ck->get(ls);
       if (!ck->done()) throw CheckpointError("checkpoint: trailing bytes");
       if (threads != omp_get_max_threads())
         std::fprintf(stderr, "drydem run: warning: the checkpoint ran with %d threads, this run has %d: it goes on, "
                              "but not bitwise as the uninterrupted run would\n", threads, omp_get_max_threads());
     } else {
+      lock = std::make_unique<FolderLock>(out_dir);
+      if (std::filesystem::exists(ckpt_path) && !cfg.overwrite) {
+        std::fprintf(stderr, "drydem run: error: %s holds an interrupted run (checkpoint.bin): go on with "
+                             "`drydem run --resume %s`, or start afresh there with --overwrite (which deletes it)\n",
+                     out_dir.c_str(), out_dir.c_str());
+        return kExitConfig;
+      }
       out = std::make_unique<RunOutput>(out_dir);
+      out->set_meta(cfg, resolved);
       write_atomic(out_dir + "/config.toml", resolved);
       std::error_code ec;
-      std::filesystem::remove(ckpt_path, ec);   // a stale one from an earlier run here
+      std::filesystem::remove(ckpt_path, ec);   // the interrupted run's, with --overwrite
     }
     auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out_dir + "/run.log", !resume);
     auto err_sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
+    if (cfg.quiet) err_sink->set_level(spdlog::level::warn);   // run.log still gets every line
     log = std::make_shared<spdlog::logger>("drydem", spdlog::sinks_init_list{err_sink, file_sink});
     log->set_pattern("[%Y-%m-%d %H:%M:%S] %v");
+    log->flush_on(spdlog::level::info);   // every line on disk at once: a crash or a full disk keeps the log
   } catch (const CheckpointError& e) {
     std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path.c_str(), e.what());
+    return kExitConfig;
+  } catch (const DamagedOutput& e) {
+    std::fprintf(stderr, "drydem run: error: cannot resume %s: %s (start again with --overwrite)\n", out_dir.c_str(),
+                 e.what());
     return kExitConfig;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "drydem run: error: %s\n", e.what());
     return kExitIo;
   }
+  // Room for one more checkpoint beside every frame, so that a filling disk stops the run with
+  // a checkpoint it can be resumed from (about 1.2 kB a DEM particle, docs/output.md).
+  out->set_reserve(static_cast<std::size_t>(2000) * static_cast<std::size_t>(n) + (1u << 20));
   ls.threads = omp_get_max_threads();
   auto row = [&] {
     auto r = series_row(E);
@@ -192,7 +317,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   auto checkpoint = [&] {
     ls.wall_before += std::chrono::duration<double>(Clock::now() - last_ckpt).count();
     last_ckpt = Clock::now();
-    write_checkpoint_file(ckpt_path, checkpoint_bytes(E, diag, *out, ls));
+    write_checkpoint_file(ckpt_path, checkpoint_bytes(E, diag, *out, ls, resolved));
     ++checkpoints;
   };
   // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
@@ -210,13 +335,18 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     return std::string(b);
   };
   try {
-    if (!resume) {
+    // A run stopped by a failed frame write (a full disk) checkpointed the state after the step
+    // whose frame was due: its resume writes that frame first, as the uninterrupted run did.
+    if (!resume || out->frames() == 0) {
       ls.next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
       write_frame();
       if (ls.next_frame >= 0) ls.next_frame += cfg.frame_interval;
       out->sample(row());
       ls.last_sample = E.time();
       ls.next_sample = cfg.series_interval;
+    } else if (ls.next_frame >= 0 && E.time() >= ls.next_frame && E.time() > ls.last_frame) {
+      write_frame();
+      ls.next_frame += cfg.frame_interval * std::floor((E.time() - ls.next_frame) / cfg.frame_interval + 1);
     }
     while (E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
       if (g_signal) {
@@ -303,6 +433,15 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   } catch (const OutputError& e) {
     if (tty) std::fprintf(stderr, "\n");
     log->error("stopped: {}", e.what());
+    // The frames so far stay in run.h5.partial; a checkpoint of this state (if it fits) lets
+    // the run go on once there is room: the frame that failed is written again.
+    try {
+      checkpoint();
+      log->error("the state is in {}: free space, then `drydem run --resume {}` goes on", ckpt_path, out_dir);
+    } catch (const std::exception& c) {
+      log->error("{}", c.what());
+    }
+    log->flush();
     return kExitIo;
   }
   std::signal(SIGINT, SIG_DFL);
@@ -351,6 +490,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   if (interrupted) s["resume"] = "drydem run --resume " + out_dir;
   const bool complete = code == kExitOk || code == kExitNotConverged;
   s["files"] = {{"h5", complete ? "run.h5" : "run.h5.partial"}, {"xdmf", complete ? "run.xdmf" : ""},
+                {"platelets_xdmf", complete && E.body_count() > 0 ? "run_platelets.xdmf" : ""},
                 {"config", "config.toml"}, {"log", "run.log"}};
   try {
     out->finish(code == kExitOk || code == kExitNotConverged);
@@ -378,6 +518,12 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
   CLI::App app{std::string(name) + ": " + what + "; every key is also --section.key", name};
   app.set_config("--config", "", "TOML configuration file (may be given as the first argument)", true);
   app.add_option("--out", out_dir, "output folder")->capture_default_str();
+  app.set_version_flag("-V,--version", kVersion, "print the version and exit");
+  app.add_flag("-q,--quiet", cfg.quiet,
+               "print only warnings and errors on the terminal: no progress, no info lines (run.log keeps them)");
+  if (std::string(name) == "drydem run")
+    app.add_flag("--overwrite", cfg.overwrite,
+                 "start afresh in an --out folder that holds an interrupted run (deletes its checkpoint.bin)");
   add_config_options(app, cfg);
   const auto args = with_config_flag(argc, argv);
   std::vector<const char*> av{name};
@@ -392,10 +538,13 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
   } catch (const CLI::CallForHelp&) {
     std::printf("%s", app.help().c_str());
     return kExitOk;
+  } catch (const CLI::CallForVersion& v) {
+    std::printf("%s\n", v.what());
+    return kExitOk;
   } catch (const CLI::ExtrasError&) {
     std::string extra;
     for (const auto& a : app.remaining()) extra += " " + a;
-    return refuse("unknown option or argument:" + extra + " (" + name + " --help lists the keys)");
+    return refuse("unknown option or argument:" + extra + unexpected_hint(app) + " (" + name + " --help lists the keys)");
   } catch (const CLI::ParseError& e) {
     std::string cfgname;
     for (std::size_t i = 0; i + 1 < args.size(); ++i)
@@ -403,22 +552,40 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
     if (cfgname.empty())
       return refuse(std::string("a configuration file is needed: ") + name +
                     " CONFIG.toml [--out DIR] [--section.key V ...]");
-    return refuse(explain(e, cfgname));
+    return refuse(explain(e, cfgname, app));
   }
   cfg.config_file = app.get_config_ptr()->as<std::string>();
+  if (cfg.quiet) cfg.progress = false;   // after the resolved keys: config.toml keeps run.progress
   resolved = resolved_toml(app);
   return -1;
 }
 
 int parse_plain_command(CLI::App& app, int argc, char** argv, const char* name) {
+  auto unused = [&](const char* a, const char* b) { return !app.get_option_no_throw(a) && !app.get_option_no_throw(b); };
+  if (unused("-V", "--version")) app.set_version_flag("-V,--version", kVersion, "print the version and exit");
+  // Every command but info (whose output is its answer) can be quiet: what it prints on stdout
+  // is progress and info; warnings and errors go to stderr.
+  bool quiet = false;
+  if (std::string(name) != "drydem info" && unused("-q", "--quiet"))
+    app.add_flag("-q,--quiet", quiet, "print only warnings and errors (on stderr): no progress, no info lines");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
     std::printf("%s", app.help().c_str());
     return kExitOk;
+  } catch (const CLI::CallForVersion& v) {
+    std::printf("%s\n", v.what());
+    return kExitOk;
+  } catch (const CLI::ExtrasError& e) {
+    std::fprintf(stderr, "%s: error: %s%s\n", name, e.what(), unexpected_hint(app).c_str());
+    return kExitConfig;
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "%s: error: %s\n", name, e.what());
     return kExitConfig;
+  }
+  if (quiet && !std::freopen("/dev/null", "w", stdout)) {
+    std::fprintf(stderr, "%s: error: --quiet: cannot open /dev/null\n", name);
+    return kExitIo;
   }
   return -1;
 }
@@ -439,19 +606,27 @@ int run_main(int argc, char** argv) {
       if (k == i || (a == "--resume" && k == i + 1)) continue;
       const std::string o = argv[k];
       const bool allowed = o.rfind("--run.max_time", 0) == 0 || o.rfind("--run.checkpoint_interval", 0) == 0 ||
-                           o.rfind("--run.progress", 0) == 0;
+                           o.rfind("--run.progress", 0) == 0 || o == "--quiet" || o == "-q";
       if (!allowed && !(k > 1 && std::string(argv[k - 1]).rfind("--run.", 0) == 0 &&
                         std::string(argv[k - 1]).find('=') == std::string::npos)) {
         std::fprintf(stderr, "drydem run: error: --resume goes on with the configuration saved in %s/config.toml; "
-                             "only --run.max_time, --run.checkpoint_interval and --run.progress may change (got %s)\n",
+                             "only --run.max_time, --run.checkpoint_interval, --run.progress and --quiet may change (got %s)\n",
                      dir.c_str(), o.c_str());
         return kExitConfig;
       }
       args.push_back(o);
     }
-    if (!std::filesystem::exists(dir + "/config.toml") || !std::filesystem::exists(dir + "/checkpoint.bin")) {
-      std::fprintf(stderr, "drydem run: error: --resume %s: no config.toml and checkpoint.bin there (a run stopped "
-                           "by a signal or with run.checkpoint_interval leaves them)\n", dir.c_str());
+    const bool has_cfg = std::filesystem::exists(dir + "/config.toml");
+    const bool has_ckpt = std::filesystem::exists(dir + "/checkpoint.bin");
+    if (!has_cfg || !has_ckpt) {
+      const bool done = std::filesystem::exists(dir + "/summary.json") && std::filesystem::exists(dir + "/run.h5");
+      std::fprintf(stderr, "drydem run: error: --resume %s: %s there%s\n", dir.c_str(),
+                   !std::filesystem::is_directory(dir) ? "no such folder"
+                   : !has_cfg && !has_ckpt         ? "no config.toml and no checkpoint.bin"
+                   : !has_cfg                      ? "no config.toml (the checkpoint.bin needs it)"
+                                                   : "no checkpoint.bin",
+                   done ? " (the run there has completed: nothing to resume)"
+                        : " (a run stopped by a signal, or one with run.checkpoint_interval, leaves both)");
       return kExitConfig;
     }
     std::vector<char*> av;

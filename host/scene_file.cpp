@@ -1,4 +1,7 @@
+#include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <fstream>
 #include <iomanip>
 #include <random>
@@ -21,9 +24,8 @@ void Scene::push(std::int64_t i, int b, const double (&v)[10]) {
 }
 
 namespace {
-}  // namespace
 
-static std::vector<std::string> split_csv(const std::string& line) {
+std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> out;
   std::string cur;
   std::istringstream is(line);
@@ -35,51 +37,123 @@ static std::vector<std::string> split_csv(const std::string& line) {
   return out;
 }
 
-Scene read_scene_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError("scene.file: cannot open '" + path + "'");
-  std::string line;
-  if (!std::getline(in, line)) throw ConfigError("scene.file: '" + path + "' is empty");
-  const auto header = split_csv(line);
-  int col[12];
-  for (int k = 0; k < 12; ++k) {
-    col[k] = -1;
-    for (std::size_t h = 0; h < header.size(); ++h)
-      if (header[h] == kSceneColumns[k]) col[k] = static_cast<int>(h);
-    if (col[k] < 0)
-      throw ConfigError("scene.file: '" + path + "' has no column '" + kSceneColumns[k] +
-                        "' (needs id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius)");
-  }
-  Scene s;
-  std::unordered_map<std::int64_t, std::size_t> seen;
-  std::size_t lineno = 1;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const auto f = split_csv(line);
-    auto where = [&](int k) {
-      return "scene.file: " + path + ":" + std::to_string(lineno) + ": column '" + kSceneColumns[k] + "'";
-    };
-    double v[12];
-    for (int k = 0; k < 12; ++k) {
-      if (col[k] >= static_cast<int>(f.size())) throw ConfigError(where(k) + " is missing");
-      const std::string& t = f[static_cast<std::size_t>(col[k])];
-      std::size_t pos = 0;
-      try {
-        v[k] = std::stod(t, &pos);
-      } catch (...) {
-        pos = std::string::npos;
-      }
-      if (pos != t.size() || !std::isfinite(v[k]))
-        throw ConfigError(where(k) + ": '" + t + "' is not a finite number");
+bool blank(const std::string& line) { return line.find_first_not_of(" \t\r") == std::string::npos; }
+bool comment(const std::string& line) {
+  const auto b = line.find_first_not_of(" \t\r");
+  return b != std::string::npos && line[b] == '#';
+}
+
+// A CSV table with a header of exactly the given columns, in any order. A UTF-8 byte-order
+// mark, blank lines and lines starting with '#' are skipped; a duplicate, unknown or missing
+// column, and a row with more or fewer cells than the header, are errors naming the line and
+// the column.
+class CsvTable {
+ public:
+  CsvTable(const std::string& key, const std::string& path, std::vector<std::string> columns)
+      : key_(key), path_(path), names_(std::move(columns)), in_(path) {
+    if (!in_) throw ConfigError(key_ + ": cannot open '" + path_ + "'");
+    std::string line;
+    bool found = false;
+    while (std::getline(in_, line)) {
+      ++lineno_;
+      if (lineno_ == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
+      if (blank(line) || comment(line)) continue;
+      found = true;
+      break;
     }
-    if (v[11] <= 0) throw ConfigError(where(11) + ": radius must be > 0, got " + f[static_cast<std::size_t>(col[11])]);
-    if (v[1] < -1 || v[1] != std::floor(v[1])) throw ConfigError(where(1) + ": body must be -1 or a platelet index >= 0");
-    if (v[0] != std::floor(v[0])) throw ConfigError(where(0) + ": id must be an integer");
-    const auto id = static_cast<std::int64_t>(v[0]);
-    if (!seen.emplace(id, lineno).second) throw ConfigError(where(0) + ": id " + std::to_string(id) + " appears twice");
-    const double rest[10] = {v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11]};
-    s.push(id, static_cast<int>(v[1]), rest);
+    if (!found) throw ConfigError(key_ + ": '" + path_ + "' is empty (no header line)");
+    const auto header = split_csv(line);
+    col_.assign(names_.size(), -1);
+    for (std::size_t h = 0; h < header.size(); ++h) {
+      std::size_t k = 0;
+      while (k < names_.size() && names_[k] != header[h]) ++k;
+      if (k == names_.size())
+        throw ConfigError(where() + ": unknown column '" + header[h] + "' in the header (the columns are " + list() +
+                          ")");
+      if (col_[k] >= 0)
+        throw ConfigError(where() + ": column '" + header[h] + "' appears twice in the header (cells " +
+                          std::to_string(col_[k] + 1) + " and " + std::to_string(h + 1) + ")");
+      col_[k] = static_cast<int>(h);
+    }
+    for (std::size_t k = 0; k < names_.size(); ++k)
+      if (col_[k] < 0) throw ConfigError(where() + ": the header has no column '" + names_[k] + "' (needs " + list() + ")");
+    width_ = header.size();
+  }
+
+  // The next data row; false at the end.
+  bool next() {
+    std::string line;
+    while (std::getline(in_, line)) {
+      ++lineno_;
+      if (blank(line) || comment(line)) continue;
+      cells_ = split_csv(line);
+      if (cells_.size() != width_)
+        throw ConfigError(where() + ": " + std::to_string(cells_.size()) + " cells, the header has " +
+                          std::to_string(width_));
+      return true;
+    }
+    return false;
+  }
+  const std::string& cell(std::size_t k) const { return cells_[static_cast<std::size_t>(col_[k])]; }
+  std::string where() const { return key_ + ": " + path_ + ":" + std::to_string(lineno_); }
+  std::string where(std::size_t k) const { return where() + ": column '" + names_[k] + "'"; }
+
+  double real(std::size_t k) const {
+    const std::string& t = cell(k);
+    double v = 0;
+    std::size_t pos = 0;
+    try {
+      v = std::stod(t, &pos);
+    } catch (...) {
+      pos = std::string::npos;
+    }
+    if (pos != t.size() || !std::isfinite(v)) throw ConfigError(where(k) + ": '" + t + "' is not a finite number");
+    return v;
+  }
+  // A decimal integer, exactly: no rounding through a double, no overflow.
+  std::int64_t integer(std::size_t k) const {
+    const std::string& t = cell(k);
+    std::int64_t v = 0;
+    const char* b = t.data();
+    if (!t.empty() && t[0] == '+') ++b;
+    const auto r = std::from_chars(b, t.data() + t.size(), v);
+    if (r.ec == std::errc::result_out_of_range)
+      throw ConfigError(where(k) + ": " + t + " is outside the 64-bit integer range");
+    if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size())
+      throw ConfigError(where(k) + ": '" + t + "' is not an integer");
+    return v;
+  }
+
+ private:
+  std::string list() const {
+    std::string l;
+    for (const auto& n : names_) l += (l.empty() ? "" : ",") + n;
+    return l;
+  }
+  std::string key_, path_;
+  std::vector<std::string> names_;
+  std::ifstream in_;
+  std::vector<int> col_;
+  std::vector<std::string> cells_;
+  std::size_t width_ = 0, lineno_ = 0;
+};
+
+}  // namespace
+
+Scene read_scene_csv(const std::string& path) {
+  CsvTable t("scene.file", path, std::vector<std::string>(kSceneColumns, kSceneColumns + 12));
+  Scene s;
+  std::unordered_map<std::int64_t, std::string> seen;
+  while (t.next()) {
+    const std::int64_t id = t.integer(0), body = t.integer(1);
+    double v[10];
+    for (std::size_t k = 0; k < 10; ++k) v[k] = t.real(k + 2);
+    if (v[9] <= 0) throw ConfigError(t.where(11) + ": radius must be > 0, got " + t.cell(11));
+    if (body < -1 || body > std::numeric_limits<int>::max())
+      throw ConfigError(t.where(1) + ": body must be -1 or a platelet index >= 0, got " + t.cell(1));
+    const auto [it, fresh] = seen.emplace(id, t.where());
+    if (!fresh) throw ConfigError(t.where(0) + ": id " + std::to_string(id) + " appears twice (first at " + it->second + ")");
+    s.push(id, static_cast<int>(body), v);
   }
   if (s.size() == 0) throw ConfigError("scene.file: '" + path + "' holds no particles");
   return s;
@@ -139,6 +213,16 @@ Scene make_scene(const Config& c) {
     if (s.body[i] >= 0)
       throw ConfigError("scene.file: particle " + std::to_string(s.id[i]) +
                         " has body >= 0; rigid bodies come from scene.bodies_file with the platelet shape");
+  // On the plate (z = 0) a centre below it would overlap the plate by more than its radius:
+  // the contact law does not describe that, and the particle would be shot through.
+  if (c.wall)
+    for (std::size_t i = 0; i < s.size(); ++i)
+      if (s.z[i] < 0) {
+        char m[256];
+        std::snprintf(m, sizeof m, "scene.file: particle %lld: z = %.6g m is below the plate at z = 0 (radius %.6g m); "
+                      "move it up, or set wall.enabled = false", static_cast<long long>(s.id[i]), s.z[i], s.radius[i]);
+        throw ConfigError(m);
+      }
   if (!c.bodies_file.empty()) {
     s.bodies = read_bodies_csv(c.bodies_file);
     s.shapes.push_back(c.shape_file.empty()
@@ -154,42 +238,13 @@ Scene make_scene(const Config& c) {
 namespace drydem {
 
 std::vector<BodyInit> read_bodies_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError("scene.bodies_file: cannot open '" + path + "'");
-  std::string line;
-  std::getline(in, line);
-  const auto head = split_csv(line);
-  const char* names[13] = {"x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"};
-  int col[13];
-  for (int k = 0; k < 13; ++k) {
-    col[k] = -1;
-    for (std::size_t h = 0; h < head.size(); ++h)
-      if (head[h] == names[k]) col[k] = static_cast<int>(h);
-    if (col[k] < 0)
-      throw ConfigError("scene.bodies_file: '" + path + "' has no column '" + names[k] +
-                        "' (needs x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz)");
-  }
+  CsvTable t("scene.bodies_file", path, {"x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"});
   std::vector<BodyInit> out;
-  std::size_t lineno = 1;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const auto f = split_csv(line);
+  while (t.next()) {
     double v[13];
-    for (int k = 0; k < 13; ++k) {
-      std::size_t pos = 0;
-      const std::string t = col[k] < static_cast<int>(f.size()) ? f[static_cast<std::size_t>(col[k])] : "";
-      try {
-        v[k] = std::stod(t, &pos);
-      } catch (...) {
-        pos = std::string::npos;
-      }
-      if (pos != t.size() || !std::isfinite(v[k]))
-        throw ConfigError("scene.bodies_file: " + path + ":" + std::to_string(lineno) + ": column '" + names[k] +
-                          "': '" + t + "' is not a finite number");
-    }
+    for (std::size_t k = 0; k < 13; ++k) v[k] = t.real(k);
     const double qn = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-    if (!(qn > 0)) throw ConfigError("scene.bodies_file: " + path + ":" + std::to_string(lineno) + ": the quaternion is zero");
+    if (!(qn > 0)) throw ConfigError(t.where() + ": the quaternion is zero");
     BodyInit b;
     b.x = v[0]; b.y = v[1]; b.z = v[2];
     for (int k = 0; k < 4; ++k) b.q[k] = v[3 + k] / qn;

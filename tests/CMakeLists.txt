@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 find_package(Python3 COMPONENTS Interpreter)
 
 # One test binary per tier; each runs on the backend this build has (OFF or X86 in CI).
-foreach(t unit validation neighbors backend cli platelets start_config stability drying sweep)
+foreach(t unit validation neighbors backend cli platelets start_config stability drying sweep lammps faults)
   add_executable(test_${t} test_${t}.cpp)
   target_link_libraries(test_${t} PRIVATE drydem_host GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_${t} PRIVATE
@@ -13,6 +13,14 @@ foreach(t unit validation neighbors backend cli platelets start_config stability
   gtest_discover_tests(test_${t} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${t})
 endforeach()
 
+# scripts/check-deps catches a package that the suite uses and scripts/setup lacks.
+if(EXISTS /usr/bin/apt-cache AND DRYDEM_OFFLOAD STREQUAL "OFF" AND DRYDEM_PRECISION STREQUAL "double")
+  add_test(NAME Setup.AMissingPackageIsNamedByTheDependencyCheck
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_deps.sh ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/deps_check)
+  set_tests_properties(Setup.AMissingPackageIsNamedByTheDependencyCheck PROPERTIES TIMEOUT 180)
+endif()
+
 # The output files open with Debian's h5py and hold what docs/output.md says.
 if(EXISTS /usr/bin/python3)
   add_test(NAME Output.OpensWithH5pyAndMatchesContract
@@ -21,6 +29,15 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME Diagnostics.EqualARecomputationFromTheFrames
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_diagnostics.py
                    $<TARGET_FILE:drydem> ${CMAKE_CURRENT_BINARY_DIR}/diagnostics_check)
+endif()
+
+# ParaView's own XDMF readers (python3-paraview, under xvfb-run as Debian's build needs even
+# offscreen) see every frame of run.xdmf and scene.xdmf with the arrays of the HDF5 file.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Output.ParaViewReadersShowEveryFrameAsInTheHdf5File
+           COMMAND xvfb-run -a /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_paraview.py
+                   $<TARGET_FILE:drydem> ${CMAKE_CURRENT_BINARY_DIR}/paraview_check)
+  set_tests_properties(Output.ParaViewReadersShowEveryFrameAsInTheHdf5File PROPERTIES TIMEOUT 300)
 endif()
 
 if(EXISTS /usr/bin/python3)

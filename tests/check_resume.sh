@@ -69,8 +69,9 @@ rmdir "$W/d/checkpoint.bin.tmp" 2> /dev/null
 
 # A full disk: a tmpfs with room for one checkpoint (1.5 of its size, plus 200 kB for
 # run.h5 with its first frame), where mounting is allowed. The second checkpoint does not fit:
-# the run stops with exit code 1 and "No space left on device", and the first checkpoint is
-# whole and resumes bitwise (against an uninterrupted run with the same two frames).
+# the run stops with exit code 1 before it fills the disk (or with "No space left on device"),
+# and its checkpoint is whole and resumes bitwise (against an uninterrupted run with the same
+# two frames).
 GOPTS=(--run.max_time 4e-6 --time.safety 0.02 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
 if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) / 1024 ))k tmpfs "$W/full" 2> /dev/null; then
   umount "$W/full"
@@ -81,7 +82,9 @@ if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) 
   cp -r "$W/full/g" "$W/g"
   umount "$W/full"
   [ $rc -eq 1 ] || fail "full disk: exit code $rc, expected 1"
-  grep -q "No space left on device; the previous checkpoint .* is intact" "$W/g.log" ||
+  # drydem stops before the disk is full (room for a frame and a checkpoint kept), with the
+  # state in a checkpoint; a write that fails all the same keeps the previous one.
+  grep -Eq "nearly full: .* stopped before writing it|No space left on device; the previous checkpoint .* is intact" "$W/g.log" ||
     fail "full disk: no clear message: $(tail -2 "$W/g.log")"
   "$BIN" run --resume "$W/g" > "$W/g2.log" 2>&1 || fail "full disk: resume failed: $(tail -3 "$W/g2.log")"
   /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/ga" "$W/g" || fail "full disk: resume differs"

@@ -1,5 +1,6 @@
 #include "config.hpp"
 #include "start_config.hpp"
+#include "suggest.hpp"
 #include <charconv>
 #include <cmath>
 #include <iterator>
@@ -96,7 +97,11 @@ std::string scalar(const toml::node& n, Want w, const std::string& key) {
 std::string number_text(double v) {
   char b[64];
   const auto r = std::to_chars(b, b + sizeof b, v);
-  return std::string(b, r.ptr);
+  std::string t(b, r.ptr);
+  // A TOML float needs a fraction or an exponent: 1e21 -> "1e+21", but 2e19 -> "20000000000000000000.0",
+  // -0.0 -> "-0.0"; nan and inf are TOML's words.
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";
+  return t;
 }
 
 std::vector<CLI::ConfigItem> FlatToml::from_config(std::istream& input) const {
@@ -114,11 +119,14 @@ std::vector<CLI::ConfigItem> FlatToml::from_config(std::istream& input) const {
     if (node.is_array_of_tables())
       refuse(node, "[[" + sec + "]] is an array of tables; a configuration section is one table: [" + sec + "]");
     CLI::ConfigItem item;
-    if (!node.is_table()) {   // a key outside any section: CLI11 reports it as unknown
-      item.name = sec;
-      item.inputs = {"?"};
-      out.push_back(item);
-      continue;
+    if (!node.is_table()) {   // every key belongs to a [section]
+      std::vector<std::string> keys;
+      if (app_)
+        for (const CLI::Option* o : app_->get_options())
+          for (const auto& n : o->get_lnames())
+            if (n.find('.') != std::string::npos) keys.push_back(n);
+      refuse(node, "'" + sec + "' is outside any [section]; every key belongs to one ([run] max_time = ...)" +
+                       did_you_mean(sec, keys));
     }
     for (auto&& [k, v] : *node.as_table()) {
       const std::string key = sec + "." + std::string(k.str());
@@ -333,17 +341,14 @@ namespace {
 
 // A number as TOML writes it: the shortest text that reads back as the same double (".5" or
 // "1e7" from the command line are not all valid TOML), an integer as an integer.
+// Converted as CLI11 converts it for the option (so 010 is 8, as the run used it).
 std::string toml_number(const std::string& text, const std::string& type) {
-  try {
-    std::size_t pos = 0;
-    if (type.rfind("INT", 0) == 0 || type.rfind("UINT", 0) == 0) {
-      const long long i = std::stoll(text, &pos);
-      if (pos == text.size()) return std::to_string(i);
-    } else {
-      const double d = std::stod(text, &pos);
-      if (pos == text.size()) return number_text(d);
-    }
-  } catch (...) {
+  if (type.rfind("INT", 0) == 0 || type.rfind("UINT", 0) == 0) {
+    long long i = 0;
+    if (CLI::detail::lexical_cast(text, i)) return std::to_string(i);
+  } else {
+    double d = 0;
+    if (CLI::detail::lexical_cast(text, d)) return number_text(d);
   }
   return text;
 }
@@ -375,7 +380,8 @@ std::string resolved_toml(const CLI::App& app) {
       q << toml::value<std::string>(v);
       v = q.str();
     } else if (type.rfind("BOOLEAN", 0) == 0) {
-      v = (v == "1" || v == "true" || v == "yes" || v == "on") ? "true" : "false";
+      bool b = false;   // as CLI11 read it: TRUE, yes, on, 1, enable, ... are all true
+      v = CLI::detail::lexical_cast(v, b) && b ? "true" : "false";
     } else {
       v = toml_number(v, type);
     }

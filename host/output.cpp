@@ -260,6 +260,16 @@ RunOutput::RunOutput(const std::string& dir, BlobReader& r) : dir_(dir), name_("
     if (!fs::exists(part)) throw DamagedOutput("'" + part + "' is missing: the frames so far are gone, so the run cannot be resumed");
     throw DamagedOutput("'" + part + "' is damaged (HDF5 cannot open it): the run cannot be resumed");
   }
+  // The copy needs about the file's size again: a short disk is an I/O error (exit 1), not damage.
+  std::error_code size_ec;
+  const auto part_size = fs::file_size(part, size_ec);
+  try {
+    require_space(dir, (size_ec ? 0 : static_cast<std::size_t>(part_size)) + (1u << 20),
+                  "copying the frames kept from the checkpoint");
+  } catch (...) {
+    H5Fclose(src);
+    throw;
+  }
   hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
   H5Pset_libver_bounds(fapl, H5F_LIBVER_EARLIEST, H5F_LIBVER_V110);
   file_ = H5Fcreate(fresh.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
@@ -288,7 +298,7 @@ RunOutput::RunOutput(const std::string& dir, BlobReader& r) : dir_(dir), name_("
       }
       frame_bodies_.push_back(nb);
       if (H5Ocopy(src, fr.c_str(), file_, fr.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0)
-        throw DamagedOutput("'" + part + "' is damaged: " + fr + " cannot be copied");
+        throw OutputError("HDF5: copying " + fr + " of '" + part + "' to '" + fresh + "' failed (disk full?)");
     }
     g = H5Gcreate2(file_, "/series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
     if (g < 0) throw OutputError("HDF5: cannot create /series in " + fresh);
@@ -361,7 +371,9 @@ void RunOutput::flush(const std::string& what) {
 void RunOutput::frame(const Snapshot& s) {
   // Stop cleanly before a full disk: a frame that HDF5 cannot finish can leave the file
   // unreadable, and with it the frames so far.
-  require_space(dir_, 2 * frame_bytes(s) + reserve_ + (1u << 20),
+  std::size_t series_bytes = 0;   // the checkpoint carries the series too
+  for (const auto& v : series_) series_bytes += v.size() * sizeof(double);
+  require_space(dir_, 2 * frame_bytes(s) + reserve_ + series_bytes + (1u << 20),
                 "frame " + std::to_string(frame_times_.size()) + (reserve_ ? " (with room kept for a checkpoint)" : ""));
   const std::string name = "/frames/" + std::to_string(frame_times_.size());
   hid_t g = H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -473,10 +485,19 @@ void RunOutput::finish(bool success) {
   if (finished_) return;
   finished_ = true;
   hid_t g = H5Gopen2(file_, "/series", H5P_DEFAULT);
-  for (std::size_t k = 0; k < series_.size(); ++k)
-    write_1d(g, series_names_[k], series_[k], series_unit(series_names_[k]), level_);
-  H5Gclose(g);
-  attr_double(file_, "complete", success ? 1.0 : 0.0);
+  try {
+    if (g < 0) throw OutputError("HDF5: cannot open /series");
+    for (std::size_t k = 0; k < series_.size(); ++k)
+      write_1d(g, series_names_[k], series_[k], series_unit(series_names_[k]), level_);
+    H5Gclose(g);
+    g = -1;
+    attr_double(file_, "complete", success ? 1.0 : 0.0);
+  } catch (...) {
+    if (g >= 0) H5Gclose(g);
+    H5Fclose(file_);   // what could be written is; the file is closed either way
+    file_ = -1;
+    throw;
+  }
   if (H5Fclose(file_) < 0) throw OutputError("HDF5: closing " + name_ + ".h5 failed (disk full?)");
   file_ = -1;
   if (success) {

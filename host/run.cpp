@@ -102,6 +102,7 @@ struct LoopState {
   double wall_before = 0;   // wall seconds of the earlier parts of a resumed run
   long long steps_before = 0;
   int threads = 0;
+  int end = 0;   // 0: the loop is going; 1: it ended (run.max_time / max_steps); 2: converged
 };
 
 // v4: a checksum footer (checkpoint.cpp) and the resolved configuration with its hash.
@@ -172,6 +173,7 @@ std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const Run
   b.put(ls.threads);
   b.put(resolved);
   b.put(checksum(model_text(resolved)));
+  b.put(ls.end);   // a run that stopped writing its last frame resumes without stepping
   E.save(b);
   diag.save(b);
   out.save(b);
@@ -222,21 +224,24 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
               .mass / cfg.density;
   DryingDiagnostics diag(E, cfg.bins, vpl);
   LoopState ls;
+  // Declared before the output, so released after it: the file is closed under the lock.
+  std::unique_ptr<FolderLock> lock;
   std::unique_ptr<RunOutput> out;
   std::shared_ptr<spdlog::logger> log;
-  std::unique_ptr<FolderLock> lock;
   try {
     if (resume) {
       int threads = 0;
       std::string saved;
       std::uint64_t saved_hash = 0;
+      int ended = 0;
       ck->get(threads);
       ck->get(saved);
       ck->get(saved_hash);
+      ck->get(ended);
       check_same_model(saved, saved_hash, resolved, out_dir);
       E.load(*ck);
       diag.load(*ck);
-      if (!(cfg.max_time > E.time())) {
+      if (!ended && !(cfg.max_time > E.time())) {
         char m[320];
         std::snprintf(m, sizeof m, "run.max_time = %.9g s is not after the checkpoint's time %.9g s, so the run would "
                       "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg.max_time, E.time());
@@ -283,9 +288,9 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     std::fprintf(stderr, "drydem run: error: %s\n", e.what());
     return kExitIo;
   }
-  // Room for one more checkpoint beside every frame, so that a filling disk stops the run with
-  // a checkpoint it can be resumed from (about 1.2 kB a DEM particle, docs/output.md).
-  out->set_reserve(static_cast<std::size_t>(2000) * static_cast<std::size_t>(n) + (1u << 20));
+  // Room for one more checkpoint (half as large again as one now) beside every frame, so that
+  // a filling disk stops the run with a checkpoint it can be resumed from.
+  out->set_reserve(checkpoint_bytes(E, diag, *out, ls, resolved).size() * 3 / 2 + (1u << 20));
   ls.threads = omp_get_max_threads();
   auto row = [&] {
     auto r = series_row(E);
@@ -317,7 +322,9 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   auto checkpoint = [&] {
     ls.wall_before += std::chrono::duration<double>(Clock::now() - last_ckpt).count();
     last_ckpt = Clock::now();
-    write_checkpoint_file(ckpt_path, checkpoint_bytes(E, diag, *out, ls, resolved));
+    const std::string bytes = checkpoint_bytes(E, diag, *out, ls, resolved);
+    write_checkpoint_file(ckpt_path, bytes);
+    out->set_reserve(bytes.size() * 3 / 2 + (1u << 20));   // the next one, with room to grow
     ++checkpoints;
   };
   // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
@@ -348,7 +355,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       write_frame();
       ls.next_frame += cfg.frame_interval * std::floor((E.time() - ls.next_frame) / cfg.frame_interval + 1);
     }
-    while (E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
+    while (ls.end == 0 && E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
       if (g_signal) {
         interrupted = true;
         break;
@@ -411,6 +418,8 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       code = kExitInterrupted;
       log->warn("{} at t = {:.6g} s, step {}", message, E.time(), E.steps());
     } else {
+      if (ls.end == 2) converged = true;   // resumed after the loop had ended
+      ls.end = converged ? 2 : 1;
       if (converged) status = "converged";
       if (cfg.stop_speed > 0 && !converged) {
         status = "not_converged";

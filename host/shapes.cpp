@@ -1,4 +1,5 @@
 #include "shapes.hpp"
+#include "csv_table.hpp"
 #include <Eigen/Dense>
 #include <cmath>
 #include <fstream>
@@ -79,49 +80,13 @@ Shape shape_from_spheres(std::vector<double> x, std::vector<double> y, std::vect
 }
 
 Shape read_shape_csv(const std::string& path, double density) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError("platelet.shape_file: cannot open '" + path + "'");
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> head;
-  {
-    std::istringstream is(line);
-    std::string h;
-    while (std::getline(is, h, ',')) {
-      while (!h.empty() && (h.back() == '\r' || h.back() == ' ')) h.pop_back();
-      while (!h.empty() && h.front() == ' ') h.erase(h.begin());
-      head.push_back(h);
-    }
-  }
-  int col[4] = {-1, -1, -1, -1};
-  const char* names[4] = {"x", "y", "z", "radius"};
-  for (int k = 0; k < 4; ++k) {
-    for (std::size_t h = 0; h < head.size(); ++h)
-      if (head[h] == names[k]) col[k] = static_cast<int>(h);
-    if (col[k] < 0) throw ConfigError("platelet.shape_file: '" + path + "' has no column '" + names[k] + "' (needs x,y,z,radius)");
-  }
+  CsvTable t("platelet.shape_file", path, {"x", "y", "z", "radius"});
   std::vector<double> v[4];
-  int lineno = 1;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    std::vector<std::string> f;
-    std::istringstream is(line);
-    std::string t;
-    while (std::getline(is, t, ',')) f.push_back(t);
-    for (int k = 0; k < 4; ++k) {
-      double val = 0;
-      try {
-        val = std::stod(f.at(static_cast<std::size_t>(col[k])));
-      } catch (...) {
-        throw ConfigError("platelet.shape_file: " + path + ":" + std::to_string(lineno) + ": column '" + names[k] +
-                          "' is not a number");
-      }
-      if (!std::isfinite(val) || (k == 3 && val <= 0))
-        throw ConfigError("platelet.shape_file: " + path + ":" + std::to_string(lineno) + ": bad '" + names[k] + "'");
-      v[k].push_back(val);
-    }
+  while (t.next()) {
+    for (std::size_t k = 0; k < 4; ++k) v[k].push_back(t.real(k));
+    if (v[3].back() <= 0) throw ConfigError(t.where(3) + ": radius must be > 0, got " + t.cell(3));
   }
+  if (v[0].empty()) throw ConfigError("platelet.shape_file: '" + path + "' holds no spheres");
   return shape_from_spheres(v[0], v[1], v[2], v[3], density, path);
 }
 

@@ -39,6 +39,7 @@
 #include "commands.hpp"
 #include "config.hpp"
 #include "output.hpp"
+#include <toml++/toml.h>
 
 namespace fs = std::filesystem;
 
@@ -89,55 +90,90 @@ struct RunSpec {
   int exit_code = -1;
 };
 
-// "2" -> 2; "0", "-1", "2.5", "two" -> a ConfigError naming the key.
-int positive_int(const std::string& path, const std::string& key, const std::string& text) {
-  const bool digits = !text.empty() && text.size() < 10 &&
-                      std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
-  const int v = digits ? std::stoi(text) : 0;
-  if (v < 1) throw ConfigError(path + ": " + key + " must be a positive integer (1, 2, ...), got '" + text + "'");
-  return v;
+// A sweep value as the command-line text of --key VALUE: strings as they are, numbers as
+// the shortest text that reads back the same, booleans as true/false.
+std::string sweep_text(const std::string& path, const toml::node& n, const std::string& key) {
+  if (const auto* v = n.as_string()) return v->get();
+  if (const auto* v = n.as_integer()) return std::to_string(v->get());
+  if (const auto* v = n.as_floating_point()) return number_text(v->get());
+  if (const auto* v = n.as_boolean()) return v->get() ? "true" : "false";
+  throw ConfigError(path + ": line " + std::to_string(n.source().begin.line) + ", column " +
+                    std::to_string(n.source().begin.column) + ": " + key +
+                    ": expected a string, a number or a boolean");
+}
+
+// Every key under a table as section.key (dotted keys and subtables flattened).
+void flatten(const toml::table& t, const std::string& prefix,
+             std::vector<std::pair<std::string, const toml::node*>>& out) {
+  for (auto&& [k, v] : t) {
+    const std::string key = prefix + std::string(k.str());
+    if (const auto* sub = v.as_table()) flatten(*sub, key + ".", out);
+    else out.emplace_back(key, &v);
+  }
 }
 
 SweepSpec read_sweep(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ConfigError("cannot read the sweep file '" + path + "'");
   SweepSpec s;
-  CLI::ConfigTOML toml;
-  std::vector<CLI::ConfigItem> items;
+  // TOML 1.0, strictly (toml++), as the run's configuration.
+  toml::table doc;
   try {
-    items = toml.from_config(in);
-  } catch (const std::exception& e) {
-    throw ConfigError(path + ": " + e.what());
+    doc = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(path + ": line " + std::to_string(e.source().begin.line) + ", column " +
+                      std::to_string(e.source().begin.column) + ": " + std::string(e.description()) +
+                      " (not valid TOML)");
   }
-  for (const auto& it : items) {
-    if (it.name == "++" || it.name == "--") continue;
-    std::string key;
-    for (std::size_t k = 1; k < it.parents.size(); ++k) key += it.parents[k] + ".";
-    key += it.name;
-    const std::string section = it.parents.empty() ? "" : it.parents[0];
-    const bool top = section.empty();
-    if (top && (it.name == "jobs" || it.name == "cpus_per_task") && it.inputs.size() != 1)
-      throw ConfigError(path + ": " + it.name + " must be a positive integer (1, 2, ...), got a list");
-    if (top && it.name == "base" && it.inputs.size() == 1) s.base = it.inputs[0];
-    else if (top && it.name == "jobs") s.jobs = positive_int(path, "jobs", it.inputs[0]);
-    else if (top && it.name == "cpus_per_task") s.cpus_per_task = positive_int(path, "cpus_per_task", it.inputs[0]);
-    else if (top && it.name == "max_phi_total" && it.inputs.size() == 1) {
-      try {
-        s.max_phi_total = std::stod(it.inputs[0]);
-      } catch (...) {
-        throw ConfigError(path + ": max_phi_total must be a number, got " + it.inputs[0]);
+  auto where = [&](const toml::node& n) {
+    return path + ": line " + std::to_string(n.source().begin.line) + ", column " + std::to_string(n.source().begin.column);
+  };
+  auto integer = [&](const toml::node& n, const char* key) {
+    const auto* v = n.as_integer();
+    if (!v || v->get() < 1 || v->get() > 1000000)
+      throw ConfigError(where(n) + ": " + key + " must be a positive integer (1, 2, ...)");
+    return static_cast<int>(v->get());
+  };
+  for (auto&& [k, node] : doc) {
+    const std::string name(k.str());
+    if (name == "base") {
+      const auto* v = node.as_string();
+      if (!v) throw ConfigError(where(node) + ": base must be a string (the configuration file's path)");
+      s.base = v->get();
+    } else if (name == "jobs") {
+      s.jobs = integer(node, "jobs");
+    } else if (name == "cpus_per_task") {
+      s.cpus_per_task = integer(node, "cpus_per_task");
+    } else if (name == "max_phi_total") {
+      if (!node.is_number()) throw ConfigError(where(node) + ": max_phi_total must be a number");
+      s.max_phi_total = node.value<double>().value_or(0);
+    } else if ((name == "grid" || name == "set") && node.is_table()) {
+      std::vector<std::pair<std::string, const toml::node*>> keys;
+      flatten(*node.as_table(), "", keys);
+      // In the order of the file (toml++ tables iterate by name): the grid's order is its nesting.
+      std::sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) {
+        const auto &pa = a.second->source().begin, &pb = b.second->source().begin;
+        return pa.line != pb.line ? pa.line < pb.line : pa.column < pb.column;
+      });
+      for (const auto& [key, v] : keys) {
+        if (name == "grid") {
+          const auto* arr = v->as_array();
+          if (!arr) throw ConfigError(where(*v) + ": grid key " + key + " takes a list of values: [a, b, ...]");
+          if (arr->empty()) throw ConfigError(where(*v) + ": grid key " + key + " has no values");
+          std::vector<std::string> values;
+          for (const auto& e : *arr) values.push_back(sweep_text(path, e, key));
+          s.grid.emplace_back(key, values);
+        } else {
+          if (v->is_array()) throw ConfigError(where(*v) + ": set key " + key + " takes one value (lists go in [grid])");
+          s.set.emplace_back(key, sweep_text(path, *v, key));
+        }
       }
-    } else if (section == "grid") {
-      if (it.inputs.empty()) throw ConfigError(path + ": grid key " + key + " has no values");
-      s.grid.emplace_back(key, it.inputs);
-    } else if (section == "set") {
-      if (it.inputs.size() != 1) throw ConfigError(path + ": set key " + key + " takes one value (lists go in [grid])");
-      s.set.emplace_back(key, it.inputs[0]);
     } else {
-      throw ConfigError(path + ": unknown entry '" + (section.empty() ? "" : section + ".") + key +
+      throw ConfigError(where(node) + ": unknown entry '" + name +
                         "' (expected base, jobs, cpus_per_task, max_phi_total, [grid] and [set])");
     }
   }
+
   if (s.base.empty()) throw ConfigError(path + ": 'base' (the configuration every run starts from) is missing");
   if (s.grid.empty()) throw ConfigError(path + ": [grid] is empty: nothing to sweep");
   return s;

@@ -10,37 +10,16 @@
 #include <nlohmann/json.hpp>
 #include "scene.hpp"
 #include "suggest.hpp"
-#include "test_util.hpp"
+#include "cli_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string output;
-};
-
-// A shell command's exit code and output (stdout and stderr).
-Result capture(const std::string& shell) {
-  const std::string cmd = shell + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  while (p && fgets(buf, sizeof buf, p)) r.output += buf;
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-Result run_cli(const std::string& args) { return capture(drydem::test::binary_path() + " " + args); }
-
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("drydem-test-cli-" + std::to_string(getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using drydem::test::Result;
+using drydem::test::run_cli;
+Result capture(const std::string& cmd) { return drydem::test::shell(cmd); }
+fs::path scratch(const std::string& name) { return drydem::test::scratch_dir("cli", name); }
 
 void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 

@@ -19,48 +19,22 @@
 #include <sstream>
 #include <thread>
 #include <nlohmann/json.hpp>
-#include "test_util.hpp"
+#include "cli_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string output;
-};
-
-Result capture(const std::string& shell) {
-  const std::string cmd = shell + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  while (p && fgets(buf, sizeof buf, p)) r.output += buf;
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using drydem::test::Result;
 
 const std::string& bin() {
   static const std::string b = drydem::test::binary_path();
   return b;
 }
-Result cli(const std::string& args) { return capture(bin() + " " + args); }
-
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("drydem-test-faults-" + std::to_string(getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
-std::string read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+Result cli(const std::string& args) { return drydem::test::run_cli(args); }
+fs::path scratch(const std::string& name) { return drydem::test::scratch_dir("faults", name); }
+void write(const fs::path& p, const std::string& text) { drydem::test::write_file(p, text); }
+std::string read(const fs::path& p) { return drydem::test::read_file(p); }
 
 // An 800-sphere stack that runs for a few seconds with a frame every 5e-8 s; run.threads 2 so
 // that a resume is bitwise wherever it runs.
@@ -100,6 +74,9 @@ int wait_code(pid_t pid) {
 void interrupted_run(const fs::path& d, double after = 0.4) {
   write(d / "c.toml", stack_config(1e-3));   // far longer than the test waits
   const pid_t pid = spawn({"run", (d / "c.toml").string(), "--out", (d / "out").string()});
+  // run.log appears once the run is set up, its signal handlers long installed.
+  for (int i = 0; i < 3000 && !fs::exists(d / "out" / "run.log"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   std::this_thread::sleep_for(std::chrono::duration<double>(after));
   kill(pid, SIGTERM);
   ASSERT_EQ(wait_code(pid), 5);
@@ -288,7 +265,7 @@ TEST(Output, ADamagedPartialFileIsRefusedOnResume) {
   const std::string good = read(part);
   // (1) Bytes flipped inside the data of a frame the checkpoint keeps; (2) a quarter of the
   // file overwritten with noise. Both are refused, and the folder is left to be looked at.
-  const auto [addr, size] = first_chunk(part, "/frames/1/position");
+  const auto [addr, size] = first_chunk(part, "/frames/0/position");
   ASSERT_GT(size, 16u);
   std::string flipped = good;
   for (std::uint64_t k = addr + size / 2; k < addr + size / 2 + 8; ++k) flipped[k] = static_cast<char>(flipped[k] ^ 0x5a);
@@ -326,8 +303,14 @@ TEST(Output, AFullDiskStopsCleanlyAndTheRunResumesBitwise) {
   const fs::path d = scratch("fulldisk");
   const fs::path mnt = d / "disk";
   fs::create_directories(mnt);
-  if (geteuid() != 0 || mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=3m") != 0)
+  // 6 MiB: the run stops some frames in (each frame about 120 kB, the room kept for a
+  // checkpoint about 1.7 MB), not at its first one.
+  if (geteuid() != 0 || mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=6m") != 0)
     GTEST_SKIP() << "cannot mount a tmpfs here (needs root and mount rights)";
+  struct Unmount {
+    fs::path p;
+    ~Unmount() { umount2(p.c_str(), MNT_DETACH); }
+  } unmount{mnt};
   write(d / "c.toml", stack_config(1.5e-6));
   const Result ref = cli("run " + (d / "c.toml").string() + " --out " + (d / "ref").string());
   ASSERT_EQ(ref.code, 0) << ref.output;
@@ -339,13 +322,19 @@ TEST(Output, AFullDiskStopsCleanlyAndTheRunResumesBitwise) {
   EXPECT_GT(fs::file_size(mnt / "out" / "run.log"), 100u);
   EXPECT_NE(read(mnt / "out" / "run.log").find("drydem run --resume"), std::string::npos);
   EXPECT_TRUE(fs::exists(mnt / "out" / "checkpoint.bin"));
+  hid_t f = H5Fopen((mnt / "out" / "run.h5.partial").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  int written = 0;
+  while (H5Lexists(f, ("/frames/" + std::to_string(written)).c_str(), H5P_DEFAULT) > 0) ++written;
+  H5Fclose(f);
+  EXPECT_GE(written, 3) << "the disk filled at frame " << written << ", not in the middle of the run";
+  std::printf("full disk: stopped before frame %d\n", written);
   ASSERT_EQ(mount("tmpfs", mnt.c_str(), "tmpfs", MS_REMOUNT, "size=64m"), 0);
   const Result g = cli("run --resume " + (mnt / "out").string());
   EXPECT_EQ(g.code, 0) << g.output;
   const auto want = frames_x(d / "ref" / "run.h5"), got = frames_x(mnt / "out" / "run.h5");
   EXPECT_FALSE(want.empty());
   EXPECT_TRUE(want == got) << "the resumed run differs from the uninterrupted one";
-  umount(mnt.c_str());
 }
 
 // Killed at random moments (SIGKILL: no last checkpoint; SIGTERM: one) with checkpoints every
@@ -469,6 +458,7 @@ TEST(Config, InvalidOrAmbiguousTomlIsRefusedNamingLineAndColumn) {
        "line 3, column 14: expected an integer for scene.lattice_nx, got a floating-point number"},
       {"nested", "[material.extra]\nx = 1\n" + base, "material.extra is a table"},
       {"single-for-list", "[filament]\na_xx = 0.5\n" + base, "expected an array [a, b, ...] for filament.a_xx"},
+      {"top-level", "out = \"elsewhere\"\n" + base, "line 1, column 7: 'out' is outside any [section]"},
   };
   for (const auto& c : bad) {
     const fs::path dir = d / c.name;
@@ -512,7 +502,30 @@ TEST(Config, ValidTomlIsReadAndTheWrittenConfigReRunsIdenticallyWithOddPaths) {
   EXPECT_TRUE(a == b) << "the re-run from config.toml differs";
   // A command-line number that is not TOML (".5e-8") is written as TOML.
   const Result dot = cli("run '" + (d / "c.toml").string() + "' --out '" + (d / "three").string() +
-                         "' --run.max_time .5e-8");
+                         "' --run.max_time .5e-8 --gravity.enabled OFF --scene.lattice_nx 010");
   ASSERT_EQ(dot.code, 0) << dot.output;
-  EXPECT_NE(read(d / "three" / "config.toml").find("max_time = 5e-09"), std::string::npos);
+  const std::string three = read(d / "three" / "config.toml");
+  EXPECT_NE(three.find("max_time = 5e-09"), std::string::npos) << three;
+  EXPECT_NE(three.find("[gravity]\nenabled = false"), std::string::npos) << three;   // as CLI11 read OFF
+  EXPECT_NE(three.find("lattice_nx = 8"), std::string::npos) << three;               // 010 is octal to CLI11
+}
+
+// A density, modulus or speed that makes a mass, an inertia, a stiffness or the start state
+// non-finite (or zero) in the build's precision is refused before anything is written.
+TEST(Config, DerivedQuantitiesThatAreNotFiniteAreRefusedNamingTheKeys) {
+  const fs::path d = scratch("derived");
+  write(d / "c.toml", stack_config());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--material.density 1e308", "material.density = 1e+308 kg/m^3"},
+      {"--material.density 1e-300", "material.density = 1e-300 kg/m^3"},
+      {"--material.youngs_modulus 1e300", "give a Hertz stiffness"},
+      {"--scene.lattice_speed 1e200", "scene: the start state is not finite: particle "}};
+  int k = 0;
+  for (const auto& [args, message] : cases) {
+    const fs::path out = d / ("out" + std::to_string(k++));
+    const Result r = cli("run " + (d / "c.toml").string() + " --out " + out.string() + " " + args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << args << ": " << r.output;
+    EXPECT_FALSE(fs::exists(out)) << args << ": something was written";
+  }
 }

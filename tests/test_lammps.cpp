@@ -14,38 +14,17 @@
 #include <random>
 #include <sstream>
 #include "scene.hpp"
-#include "test_util.hpp"
+#include "cli_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string output;
-};
-
-
-Result shell(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (p && fgets(buf, sizeof buf, p)) r.output += buf;
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-Result run_cli(const std::string& args) { return shell(drydem::test::binary_path() + " " + args); }
-
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("drydem-test-lammps-" + std::to_string(getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+using drydem::test::Result;
+using drydem::test::run_cli;
+using drydem::test::shell;
+fs::path scratch(const std::string& name) { return drydem::test::scratch_dir("lammps", name); }
+void write(const fs::path& p, const std::string& text) { drydem::test::write_file(p, text); }
 
 std::string g17(double v) {
   char b[40];

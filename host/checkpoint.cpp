@@ -3,6 +3,7 @@
 #include <unistd.h>
 #include <cerrno>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <xxhash.h>
@@ -69,6 +70,9 @@ void write_checkpoint_file(const std::string& path, const std::string& bytes) {
 }
 
 std::string read_checkpoint_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw CheckpointError("'" + path + "' is not a file (a folder?); the run cannot be resumed");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CheckpointError("cannot read checkpoint '" + path + "': " + std::strerror(errno));
   std::ostringstream ss;

@@ -1,7 +1,9 @@
 #include "config.hpp"
 #include "start_config.hpp"
 #include "suggest.hpp"
+#include <algorithm>
 #include <charconv>
+#include <filesystem>
 #include <cmath>
 #include <iterator>
 #include <toml++/toml.h>
@@ -114,17 +116,23 @@ std::vector<CLI::ConfigItem> FlatToml::from_config(std::istream& input) const {
                           CLI::ExitCodes::ConversionError);
   }
   std::vector<CLI::ConfigItem> out;
+  std::vector<std::string> sections, keys;
+  if (app_)
+    for (const CLI::Option* o : app_->get_options())
+      for (const auto& n : o->get_lnames())
+        if (const auto dot = n.find('.'); dot != std::string::npos) {
+          keys.push_back(n);
+          if (std::find(sections.begin(), sections.end(), n.substr(0, dot)) == sections.end())
+            sections.push_back(n.substr(0, dot));
+        }
   for (auto&& [section, node] : t) {
     const std::string sec(section.str());
+    if (node.is_table() && app_ && std::find(sections.begin(), sections.end(), sec) == sections.end())
+      refuse(node, "unknown section [" + sec + "]" + did_you_mean(sec, sections));
     if (node.is_array_of_tables())
       refuse(node, "[[" + sec + "]] is an array of tables; a configuration section is one table: [" + sec + "]");
     CLI::ConfigItem item;
     if (!node.is_table()) {   // every key belongs to a [section]
-      std::vector<std::string> keys;
-      if (app_)
-        for (const CLI::Option* o : app_->get_options())
-          for (const auto& n : o->get_lnames())
-            if (n.find('.') != std::string::npos) keys.push_back(n);
       refuse(node, "'" + sec + "' is outside any [section]; every key belongs to one ([run] max_time = ...)" +
                        did_you_mean(sec, keys));
     }
@@ -274,7 +282,8 @@ void add_config_options(CLI::App& app, Config& c) {
       "stop when the fastest particle stays below this speed for run.stop_hold, m/s (0: run to max_time)")
       ->check(kNonNegative);
   opt("--run.stop_hold", c.stop_hold, "how long the speed must stay below run.stop_speed, s")->check(kNonNegative);
-  opt("--run.threads", c.threads, "OpenMP threads (0: default)")->check(kNonNegative);
+  opt("--run.threads", c.threads, "OpenMP threads (0: default; at most 1024)")
+      ->check(number_check("in [0, 1024]", [](double v) { return v >= 0 && v <= 1024; }));
   flag("--run.progress", c.progress, "progress line when stderr is a terminal");
   opt("--run.checkpoint_interval", c.checkpoint_interval,
       "wall-clock seconds between checkpoints (DIR/checkpoint.bin); 0: only on SIGINT/SIGTERM")
@@ -290,6 +299,10 @@ void validate(const Config& c) {
     throw ConfigError("scene.file: required when scene.kind = \"file\" (or give scene.bodies_file)");
   if (c.scene_kind != "file" && (c.tile_x != 1 || c.tile_y != 1))
     throw ConfigError("scene.tile_x/tile_y: only a file scene can be tiled");
+  if (c.scene_kind == "lattice" &&
+      double(c.lattice_nx) * double(c.lattice_ny) * double(c.lattice_nz) > 2147483647.0)
+    throw ConfigError("scene.lattice_nx/ny/nz: " + std::to_string(c.lattice_nx) + " x " + std::to_string(c.lattice_ny) +
+                      " x " + std::to_string(c.lattice_nz) + " spheres, more than the 2^31 - 1 a scene may hold");
   if (c.scene_kind == "lattice") {
     if (2 * c.lattice_radius > c.lattice_spacing * 1.5)
       throw ConfigError("scene.lattice_radius: spheres of this radius overlap by more than a third at scene.lattice_spacing");
@@ -375,6 +388,9 @@ std::string resolved_toml(const CLI::App& app) {
       continue;
     }
     std::string v = o->count() ? o->results().back() : o->get_default_str();
+    // Files as absolute paths: DIR/config.toml then repeats the run from any folder.
+    if ((name == "scene.file" || name == "scene.bodies_file" || name == "platelet.shape_file") && !v.empty())
+      v = std::filesystem::absolute(v).lexically_normal().string();
     if (type.rfind("TEXT", 0) == 0) {
       std::ostringstream q;   // quoted and escaped as TOML (toml++), so that any path reads back
       q << toml::value<std::string>(v);

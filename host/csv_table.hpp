@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -40,6 +41,8 @@ class CsvTable {
  public:
   CsvTable(const std::string& key, const std::string& path, std::vector<std::string> columns)
       : key_(key), path_(path), names_(std::move(columns)), in_(path) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path_, ec)) throw ConfigError(key_ + ": '" + path_ + "' is a folder, not a CSV file");
     if (!in_) throw ConfigError(key_ + ": cannot open '" + path_ + "'");
     std::string line;
     bool found = false;

@@ -483,6 +483,21 @@ int import_main(int argc, char** argv) {
                "move the particles by (-xlo, -ylo, -zlo) so that the box starts at 0 as drydem's does (rounds the positions)");
   app.add_flag("--ignore-mol", ignore_mol, "write every particle as a free sphere (body -1) whatever its mol");
   if (const int code = parse_plain_command(app, argc, argv, "drydem import"); code >= 0) return code;
+  {
+    // Never write over the input, nor the scene over the TOML lines.
+    std::error_code ec;
+    auto same = [&](const std::string& a, const std::string& b) { return !a.empty() && !b.empty() && fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec); };
+    const bool clash = same(out, file) || same(toml, file) || (!toml.empty() && fs::absolute(toml).lexically_normal() == fs::absolute(out).lexically_normal());
+    if (clash) {
+      std::fprintf(stderr, "drydem import: error: --out '%s', --toml '%s' and the input '%s' must be three different files\n",
+                   out.c_str(), toml.c_str(), file.c_str());
+      return kExitConfig;
+    }
+    if (fs::is_directory(out, ec) || (!toml.empty() && fs::is_directory(toml, ec))) {
+      std::fprintf(stderr, "drydem import: error: --out/--toml name a folder; give a file name\n");
+      return kExitConfig;
+    }
+  }
   LammpsImport im;
   try {
     const std::string fmt = format == "auto" ? detect_lammps_format(file) : format;
@@ -635,6 +650,15 @@ int export_main(int argc, char** argv) {
     if (dir.empty()) dir = ".";
   } else {
     return refuse("'" + dir + "' is neither a run folder nor a file");
+  }
+  {
+    // The dump never replaces a run's own files, nor a folder.
+    if (fs::is_directory(out, ec)) return refuse("--out '" + out + "' is a folder; give a file name");
+    const fs::path o = fs::absolute(out).lexically_normal();
+    for (const char* n : {"run.h5", "scene.h5", "run.h5.partial", "scene.h5.partial", "config.toml", "summary.json",
+                          "checkpoint.bin", "run.log", "run.xdmf", "run_platelets.xdmf", "scene.xdmf", "report.json"})
+      if (o == fs::absolute(fs::path(dir) / n).lexically_normal() || (fs::exists(out, ec) && fs::equivalent(out, h5, ec)))
+        return refuse("--out '" + out + "' would replace the run's own " + n + "; write the dump elsewhere");
   }
   if (h5.size() > 8 && h5.compare(h5.size() - 8, 8, ".partial") == 0)
     std::fprintf(stderr, "drydem export: note: %s is the file of a run that did not complete\n", h5.c_str());

@@ -630,7 +630,8 @@ int run_main(int argc, char** argv) {
     if (!has_cfg || !has_ckpt) {
       const bool done = std::filesystem::exists(dir + "/summary.json") && std::filesystem::exists(dir + "/run.h5");
       std::fprintf(stderr, "drydem run: error: --resume %s: %s there%s\n", dir.c_str(),
-                   !std::filesystem::is_directory(dir) ? "no such folder"
+                   std::filesystem::exists(dir) && !std::filesystem::is_directory(dir) ? "not a folder (a file)"
+                   : !std::filesystem::is_directory(dir) ? "no such folder"
                    : !has_cfg && !has_ckpt         ? "no config.toml and no checkpoint.bin"
                    : !has_cfg                      ? "no config.toml (the checkpoint.bin needs it)"
                                                    : "no checkpoint.bin",

@@ -161,7 +161,12 @@ SweepSpec read_sweep(const std::string& path) {
           if (!arr) throw ConfigError(where(*v) + ": grid key " + key + " takes a list of values: [a, b, ...]");
           if (arr->empty()) throw ConfigError(where(*v) + ": grid key " + key + " has no values");
           std::vector<std::string> values;
-          for (const auto& e : *arr) values.push_back(sweep_text(path, e, key));
+          for (const auto& e : *arr) {
+            const std::string t = sweep_text(path, e, key);
+            if (std::find(values.begin(), values.end(), t) != values.end())
+              throw ConfigError(where(e) + ": grid key " + key + " lists " + t + " twice (two runs would share a folder)");
+            values.push_back(t);
+          }
           s.grid.emplace_back(key, values);
         } else {
           if (v->is_array()) throw ConfigError(where(*v) + ": set key " + key + " takes one value (lists go in [grid])");
@@ -175,6 +180,8 @@ SweepSpec read_sweep(const std::string& path) {
   }
 
   if (s.base.empty()) throw ConfigError(path + ": 'base' (the configuration every run starts from) is missing");
+  if (std::error_code ec; !std::filesystem::is_regular_file(s.base, ec))
+    throw ConfigError(path + ": base = '" + s.base + "' is not a file (relative paths are from the current folder)");
   if (s.grid.empty()) throw ConfigError(path + ": [grid] is empty: nothing to sweep");
   return s;
 }

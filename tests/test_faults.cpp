@@ -529,3 +529,63 @@ TEST(Config, DerivedQuantitiesThatAreNotFiniteAreRefusedNamingTheKeys) {
     EXPECT_FALSE(fs::exists(out)) << args << ": something was written";
   }
 }
+
+// Faults found by probing the CLI as a careless user: each is refused with its reason, and
+// nothing is overwritten.
+TEST(Output, ImportAndExportNeverWriteOverTheirInputOrARunsFiles) {
+  const fs::path d = scratch("overwrite");
+  write(d / "c.toml", stack_config(1e-8));
+  ASSERT_EQ(cli("run " + (d / "c.toml").string() + " --out " + (d / "o").string()).code, 0);
+  const std::string h5 = read(d / "o" / "run.h5");
+  Result r = cli("export " + (d / "o").string() + " --format lammps-dump --out " + (d / "o" / "run.h5").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("would replace the run's own run.h5"), std::string::npos) << r.output;
+  EXPECT_EQ(read(d / "o" / "run.h5"), h5);
+  r = cli("export " + (d / "o").string() + " --format lammps-dump --out " + d.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  ASSERT_EQ(cli("export " + (d / "o").string() + " --format lammps-dump --out " + (d / "a.dump").string()).code, 0);
+  const std::string dump = read(d / "a.dump");
+  r = cli("import " + (d / "a.dump").string() + " --out " + (d / "a.dump").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(read(d / "a.dump"), dump);
+  r = cli("import " + (d / "a.dump").string() + " --out " + (d / "s.csv").string() + " --toml " + (d / "s.csv").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+}
+
+TEST(Config, ProbedBadInputsAreRefusedWithTheirReason) {
+  const fs::path d = scratch("probed");
+  write(d / "c.toml", stack_config(1e-8));
+  write(d / "s2.toml", "[scene2]\n");
+  fs::create_directories(d / "folder");
+  write(d / "sw.toml", "base = \"" + (d / "nope.toml").string() + "\"\n[grid]\nmaterial.density = [3000]\n");
+  write(d / "sw2.toml", "base = \"" + (d / "c.toml").string() + "\"\n[grid]\nmaterial.density = [3000, 3000]\n");
+  write(d / "afile", "x");
+  const std::string c = (d / "c.toml").string(), o = " --out " + (d / "out").string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"run " + c + o + " --run.threads 100000", "--run.threads: must be in [0, 1024]"},
+      {"run " + c + o + " --scene.lattice_nx 100000 --scene.lattice_ny 100000", "more than the 2^31 - 1 a scene may hold"},
+      {"run " + (d / "s2.toml").string() + o, "line 1, column 1: unknown section [scene2]; did you mean 'scene'?"},
+      {"run " + c + o + " --scene.kind file --scene.file " + (d / "folder").string(), "is a folder, not a CSV file"},
+      {"run --resume " + (d / "afile").string(), "not a folder (a file)"},
+      {"sweep " + (d / "sw.toml").string() + o + " --scripts-only", "is not a file"},
+      {"sweep " + (d / "sw2.toml").string() + o + " --scripts-only", "grid key material.density lists 3000 twice"}};
+  for (const auto& [args, message] : cases) {
+    const Result r = cli(args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << args << ": " << r.output;
+  }
+  EXPECT_FALSE(fs::exists(d / "out"));
+}
+
+// config.toml names its files by absolute paths: DIR/config.toml repeats the run from anywhere.
+TEST(Config, TheWrittenConfigRepeatsAFileSceneFromAnotherFolder) {
+  const fs::path d = scratch("relative");
+  fs::create_directories(d / "sub");
+  write(d / "sub" / "r.csv", "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n1,-1,1e-06,2e-06,3e-06,0.01,0,0,0,0,0,2.5e-07\n");
+  write(d / "sub" / "c.toml", "[scene]\nfile = \"sub/r.csv\"\n[box]\nperiodic = false\n[run]\nmax_time = 1e-8\nprogress = false\n");
+  ASSERT_EQ(drydem::test::shell("cd " + d.string() + " && " + bin() + " run sub/c.toml --out one").code, 0);
+  const Result again = drydem::test::shell("cd / && " + bin() + " run " + (d / "one" / "config.toml").string() +
+                                           " --out " + (d / "two").string());
+  EXPECT_EQ(again.code, 0) << again.output;
+  EXPECT_TRUE(frames_x(d / "one" / "run.h5") == frames_x(d / "two" / "run.h5"));
+}

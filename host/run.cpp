@@ -241,7 +241,10 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
       check_same_model(saved, saved_hash, resolved, out_dir);
       E.load(*ck);
       diag.load(*ck);
-      if (!ended && !(cfg.max_time > E.time())) {
+      // A run whose loop had reached run.max_time (killed while finishing) just finishes; a
+      // --run.max_time given now that is not after the checkpoint would stop at once: refused.
+      const bool same_max_time = resolved_values(saved)["run.max_time"] == resolved_values(resolved)["run.max_time"];
+      if (!ended && !same_max_time && !(cfg.max_time > E.time())) {
         char m[320];
         std::snprintf(m, sizeof m, "run.max_time = %.9g s is not after the checkpoint's time %.9g s, so the run would "
                       "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg.max_time, E.time());

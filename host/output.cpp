@@ -297,8 +297,15 @@ RunOutput::RunOutput(const std::string& dir, BlobReader& r) : dir_(dir), name_("
         nb = static_cast<std::size_t>(dims[0]);
       }
       frame_bodies_.push_back(nb);
-      if (H5Ocopy(src, fr.c_str(), file_, fr.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0)
-        throw OutputError("HDF5: copying " + fr + " of '" + part + "' to '" + fresh + "' failed (disk full?)");
+      if (H5Ocopy(src, fr.c_str(), file_, fr.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0) {
+        // Room was checked before the copy: a disk that is full now is an I/O error (exit 1),
+        // anything else is damage the read-back did not see (metadata, attributes).
+        struct statvfs v {};
+        const bool full = ::statvfs(dir.c_str(), &v) == 0 &&
+                          static_cast<unsigned long long>(v.f_bavail) * v.f_frsize < (1u << 20);
+        if (full) throw OutputError("HDF5: copying " + fr + " of '" + part + "' to '" + fresh + "' failed: the disk is full");
+        throw DamagedOutput("'" + part + "' is damaged: " + fr + " cannot be copied (its metadata do not read back)");
+      }
     }
     g = H5Gcreate2(file_, "/series", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
     if (g < 0) throw OutputError("HDF5: cannot create /series in " + fresh);

@@ -180,6 +180,10 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--platelet.aspect_ratio", c.aspect_ratio, "platelet aspect ratio r_e = D / t")->check(kAtLeastOne);
   opt("--platelet.layers", c.layers, "lattice layers through the platelet's thickness")->check(kAtLeastOne);
   opt("--platelet.radius", c.platelet_radius, "DEM particle radius of the platelets, m")->check(kPositive);
+  opt("--platelet.spin", c.spin,
+      "the start's turn of each platelet about its p: uniform (random), flat (normal as close to z as p allows) "
+      "or xz (normal as close to y: the disc in the x-z plane as far as p allows)")
+      ->check(CLI::IsMember({"uniform", "flat", "xz"}));
   opt("--platelet.shape_file", c.shape_file, "CSV of body-frame offsets x,y,z,radius (replaces the disc)");
   opt("--scene.tile_x", c.tile_x, "copies of a periodic file scene along x")->check(kAtLeastOne);
   opt("--scene.tile_y", c.tile_y, "copies of a periodic file scene along y")->check(kAtLeastOne);

@@ -35,6 +35,7 @@ struct Config {
   int layers = 1;                    // lattice layers through the thickness
   double platelet_radius = 0.25e-6;  // DEM particle radius of the platelets, m
   std::string shape_file;            // CSV of body-frame offsets x,y,z,radius (instead of the disc)
+  std::string spin = "uniform";      // the turn about p at the start: uniform, flat (normal toward z), xz (toward y)
   // [filament] (scene.kind = "filament"; box.lx, box.ly are the RVE's periodic lengths)
   double lz = 30e-6;                 // RVE height (the filament diameter), m
   int bins = 7;                      // bins along z, each with its target orientation tensor

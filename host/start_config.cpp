@@ -145,11 +145,23 @@ OrientationFit fit_orientations(const Eigen::Matrix3d& target, int n, std::mt199
   return f;
 }
 
-Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937_64& rng) {
-  const Eigen::Quaterniond align = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), p.normalized());
+Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937_64& rng, const std::string& spin) {
+  const Eigen::Vector3d pn = p.normalized();
+  const Eigen::Quaterniond align = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), pn);
   std::uniform_real_distribution<double> u(-kPi, kPi);
+  double angle = u(rng);   // drawn in every mode, so the random stream is the same for all of them
+  if (spin != "uniform") {
+    // The normal (body z) as close to the lab axis a as p allows: a's part perpendicular to p.
+    // The turn about p that takes align's normal there; p parallel to a leaves the draw uniform.
+    const Eigen::Vector3d a = spin == "flat" ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d want = a - a.dot(pn) * pn;
+    if (want.norm() > 1e-9) {
+      const Eigen::Vector3d m0 = align * Eigen::Vector3d::UnitZ(), w = want.normalized();
+      angle = std::atan2(pn.dot(m0.cross(w)), m0.dot(w));
+    }
+  }
   // Spin about p (body x) first, then align: p stays R(q) e_x.
-  return (align * Eigen::Quaterniond(Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitX()))).normalized();
+  return (align * Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitX()))).normalized();
 }
 
 std::vector<Eigen::Matrix3d> bin_targets(const Config& c) {
@@ -213,9 +225,9 @@ void place_platelets(const Config& c, const Shape& sh, double s, const std::vect
       std::vector<Eigen::Vector3d> cons(sh.size());
       bool ok = false;
       for (int attempt = 0; attempt < c.max_attempts && !ok; ++attempt) {
-        // A new spin about p at every try: it leaves <p p> alone and lets a platelet turn
-        // flat where the plate or the top is near.
-        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng);
+        // platelet.spin = "uniform": a new spin about p at every try; it leaves <p p> alone and
+        // lets a platelet turn flat where the plate or the top is near.
+        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng, c.spin);
         const Eigen::Matrix3d Rm = q.toRotationMatrix();
         const Eigen::Vector3d com(lx * u(rng), ly * u(rng), hb * (b + u(rng)));
         ok = true;
@@ -281,9 +293,51 @@ void place_spheres(const Config& c, const Shape& sh, double s_pl, double s, long
   out.spheres.resize(static_cast<std::size_t>(want));
 }
 
+// The platelets do not fit at any reduced size: build_filament looks for a height that works.
+struct PlateletsDoNotFit : ConfigError {
+  using ConfigError::ConfigError;
+};
+
+Scene build_filament_once(const Config& c, FilamentReport* rep);
+
 }  // namespace
 
 Scene build_filament(const Config& c, FilamentReport* rep) {
+  try {
+    return build_filament_once(c, rep);
+  } catch (const PlateletsDoNotFit& e) {
+    // Thin bins leave a tilted platelet no room between the plate or the top and its bin:
+    // try taller RVEs (the same seed, bins and composition) and name the first that builds.
+    Config t = c;
+    t.progress = false;
+    std::string tried;
+    for (int k = 1; k <= 6; ++k) {
+      t.lz = c.lz * std::pow(1.25, k);
+      char h[32];
+      std::snprintf(h, sizeof h, "%.3g", t.lz);
+      tried += (k > 1 ? ", " : "") + std::string(h);
+      try {
+        build_filament_once(t, nullptr);
+      } catch (const PlateletsDoNotFit&) {
+        continue;
+      } catch (const ConfigError&) {
+        break;   // the platelets fit there, something else does not
+      }
+      char m[200];
+      std::snprintf(m, sizeof m,
+                    "; the smallest height that builds with these settings is filament.lz = %s m (tried %s m), or "
+                    "use fewer filament.bins (taller bins)",
+                    h, tried.c_str());
+      throw ConfigError(e.what() + std::string(m));
+    }
+    throw ConfigError(e.what() + std::string("; no filament.lz up to ") + tried.substr(tried.rfind(' ') + 1) +
+                      " m builds either: the composition does not pack at this cross-section");
+  }
+}
+
+namespace {
+
+Scene build_filament_once(const Config& c, FilamentReport* rep) {
   const auto t0 = std::chrono::steady_clock::now();
   const double lx = c.lx, ly = c.ly, lz = c.lz, R = c.platelet_radius, Rs = c.sphere_radius;
   const std::vector<Eigen::Matrix3d> targets = bin_targets(c);
@@ -375,10 +429,11 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
     r.densify.max_overlap = d.max_overlap;
     r.densify.seconds += d.seconds;
   };
-  auto give_up = [&](const Placement& pl) {
+  auto give_up = [&](const Placement& pl, bool platelets) {
     char m[600];
     std::snprintf(m, sizeof m, "%s; phi_Pl = %.3g with phi_Sp = %.3g does not pack even from there", pl.error.c_str(),
                   c.phi_platelets, c.phi_spheres);
+    if (platelets) throw PlateletsDoNotFit(m);
     throw ConfigError(m);
   };
   auto say = [&](const Placement& pl, double next) {
@@ -392,7 +447,7 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
     pl = Placement();
     place_platelets(c, sh, s_pl, order, fits, rng, pl);
     if (pl.error.empty()) break;
-    if (attempt == 7) give_up(pl);
+    if (attempt == 7) give_up(pl, true);
     s_pl *= 0.9;
     say(pl, s_pl);
   }
@@ -401,7 +456,7 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
   for (int attempt = 0;; ++attempt) {
     place_spheres(c, sh, 1.0, s_sp, want_sp, rng, pl);
     if (pl.error.empty()) break;
-    if (attempt == 7) give_up(pl);
+    if (attempt == 7) give_up(pl, false);
     s_sp *= 0.9;
     say(pl, s_sp);
     pl.error.clear();
@@ -432,5 +487,7 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
   if (rep) *rep = r;
   return s;
 }
+
+}  // namespace
 
 }  // namespace drydem

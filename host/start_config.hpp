@@ -30,7 +30,10 @@ OrientationFit fit_orientations(const Eigen::Matrix3d& target, int n, std::mt199
                                 double tolerance = 1e-4, long long max_iterations = 2000000);
 
 // A quaternion (w, x, y, z) that turns body x onto p, with a random spin about p.
-Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937_64& rng);
+// spin: "uniform" (a random turn about p), "flat" (the normal as close to z as p allows) or
+// "xz" (as close to y: the disc in the x-z plane as far as p allows); platelet.spin.
+Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937_64& rng,
+                                          const std::string& spin = "uniform");
 
 struct BinReport {
   int platelets = 0;

@@ -243,3 +243,66 @@ TEST(Filament, BuildSceneWritesAReportAndFilesThatRunAgain) {
   const auto r2 = nlohmann::json::parse(std::ifstream(d / "run2" / "summary.json"));
   EXPECT_EQ(r2["particles"].get<long long>(), j["dem_particles"].get<long long>());
 }
+
+TEST(Filament, SpinAboutPDrawnUniformFlatOrInTheXzPlane) {
+  // p is an in-plane axis of the disc, so <p p> leaves the turn about p free. "flat" turns the
+  // normal n (body z) as close to lab z as p allows: n . e_z = sqrt(1 - p_z^2), the largest
+  // value any n perpendicular to p can have; "xz" does the same toward y; "uniform" leaves n
+  // uniform about p, so <|n . e_z|> is 2/pi times that bound (the mean of |cos| over a turn).
+  std::mt19937_64 rng(11);
+  const OrientationFit fit = fit_orientations(Eigen::Matrix3d::Identity() / 3, 400, rng);
+  double uniform_ratio = 0, count = 0;
+  for (const Eigen::Vector3d& p : fit.p) {
+    for (const char* mode : {"flat", "xz"}) {
+      const Eigen::Quaterniond q = orientation_quaternion(p, rng, mode);
+      const Eigen::Vector3d n = q * Eigen::Vector3d::UnitZ();
+      const int a = std::string(mode) == "flat" ? 2 : 1;
+      EXPECT_LT((orientation_vector(q.w(), q.x(), q.y(), q.z()) - p).norm(), 1e-12) << mode;
+      EXPECT_NEAR(n[a], std::sqrt(1 - p[a] * p[a]), 1e-9) << mode << " p = " << p.transpose();
+    }
+    const Eigen::Quaterniond q = orientation_quaternion(p, rng, "uniform");
+    const double bound = std::sqrt(1 - p.z() * p.z());
+    if (bound > 0.1) {
+      uniform_ratio += std::abs((q * Eigen::Vector3d::UnitZ()).z()) / bound;
+      count += 1;
+    }
+  }
+  // 400 draws: the mean of |cos| has a standard error of 0.31 / sqrt(400) = 0.015.
+  EXPECT_NEAR(uniform_ratio / count, 2 / M_PI, 0.05);
+  // A filament built with "flat" keeps p's tensor and has every normal at the bound.
+  Config c = filament(0.1, 0.0, 30e-6);
+  c.spin = "flat";
+  const Scene s = build_filament(c);
+  ASSERT_GT(s.bodies.size(), 20u);
+  for (const auto& b : s.bodies) {
+    const Eigen::Quaterniond q(b.q[0], b.q[1], b.q[2], b.q[3]);
+    const Eigen::Vector3d p = orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]);
+    EXPECT_NEAR((q * Eigen::Vector3d::UnitZ()).z(), std::sqrt(1 - p.z() * p.z()), 1e-9);
+  }
+}
+
+TEST(Filament, PlateletsTooTallForTheirBinsNameTheSmallestHeightThatBuilds) {
+  // r_e = 12 (6 um discs) in the paper's 18 x 25 um cross-section, 10 um high, 7 bins: a bin
+  // is 1.4 um, and the outer bins' tilted platelets do not fit between the plate and their
+  // bin. The error names the first of 1.25^k x 10 um that builds (20 um builds: measured).
+  Config c = filament(0.2, 0.3, 10e-6);
+  c.max_attempts = 5000;
+  std::string msg;
+  try {
+    build_filament(c);
+  } catch (const ConfigError& e) {
+    msg = e.what();
+  }
+  ASSERT_NE(msg.find("does not fit"), std::string::npos) << msg;
+  const auto at = msg.find("smallest height that builds with these settings is filament.lz = ");
+  ASSERT_NE(at, std::string::npos) << msg;
+  const double lz = std::stod(msg.substr(at + 65));
+  EXPECT_GT(lz, 10e-6);
+  EXPECT_LE(lz, 20e-6 * 1.0001);
+  Config ok = c;
+  ok.lz = lz;
+  EXPECT_NO_THROW(build_filament(ok));
+  Config below = c;
+  below.lz = lz / 1.25;
+  if (below.lz > 10e-6 * 1.0001) EXPECT_THROW(build_filament(below), ConfigError);
+}

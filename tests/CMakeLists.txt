@@ -54,6 +54,22 @@ if(EXISTS /usr/bin/python3)
   set_tests_properties(Report.AggregatesASweepIntoTheFiguresAndItsNumbers PROPERTIES TIMEOUT 300)
 endif()
 
+# The presets: recommended is the demo's and the validation bases' model; paper departs from it
+# in the keys its header names.
+if(EXISTS /usr/bin/python3)
+  add_test(NAME Presets.DemoAndValidationUseRecommendedPaperDepartsAsDocumented
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_presets.py)
+endif()
+
+# The validation study's quick tier (scripts/validate): its pipeline, its JSON contract and its
+# rules; once, on the host backend in double precision.
+if(EXISTS /usr/bin/python3 AND DRYDEM_OFFLOAD STREQUAL "OFF" AND DRYDEM_PRECISION STREQUAL "double")
+  add_test(NAME Validation.QuickTierWritesTheContractAndItsRulesHold
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_validate.sh $<TARGET_FILE:drydem>
+                   ${CMAKE_CURRENT_BINARY_DIR}/validate_check)
+  set_tests_properties(Validation.QuickTierWritesTheContractAndItsRulesHold PROPERTIES TIMEOUT 900)
+endif()
+
 # The accuracy benchmark's driver, on the host backend in double precision (its rows are
 # labelled double): its errors equal a recomputation from its run folders.
 if(EXISTS /usr/bin/python3 AND DRYDEM_OFFLOAD STREQUAL "OFF" AND DRYDEM_PRECISION STREQUAL "double")

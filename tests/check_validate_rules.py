@@ -1,0 +1,91 @@
+#!/usr/bin/python3
+"""The verdict rules of scripts/validate on made-up numbers whose verdict is known, and its
+helpers against a brute-force count: a rule that could not say 'reproduced', 'not reproduced'
+or 'inconclusive' where it should is a defect of the study, not of drydem."""
+import importlib.machinery
+import importlib.util
+import math
+import os
+import sys
+
+import numpy as np
+
+here = os.path.dirname(os.path.abspath(__file__))
+loader = importlib.machinery.SourceFileLoader("validate", os.path.join(here, "..", "scripts", "validate"))
+spec = importlib.util.spec_from_loader("validate", loader)
+v = importlib.util.module_from_spec(spec)
+loader.exec_module(v)
+
+bad = []
+
+
+def check(what, got, want):
+    if got != want:
+        bad.append(f"{what}: {got!r}, want {want!r}")
+
+
+def st(value, spread, n=3):
+    return {"value": value, "spread": spread, "n": n}
+
+
+# F1: flat at 0.18 is reproduced; a step of 0.1 between heights is not; 2 seeds is inconclusive;
+# flat but at 0.3 is not.
+check("F1 flat", v.verdict_f1({8e-6: st(0.18, 0.01), 16e-6: st(0.19, 0.01)})[0], "reproduced")
+check("F1 step", v.verdict_f1({8e-6: st(0.18, 0.01), 16e-6: st(0.28, 0.01)})[0], "not reproduced")
+check("F1 seeds", v.verdict_f1({8e-6: st(0.18, 0.01, 2), 16e-6: st(0.18, 0.01)})[0], "inconclusive")
+check("F1 value", v.verdict_f1({8e-6: st(0.30, 0.01), 16e-6: st(0.30, 0.01)})[0], "not reproduced")
+# A difference within twice the combined standard error is no dependence, even above 0.03.
+check("F1 noise", v.verdict_f1({8e-6: st(0.15, 0.05), 16e-6: st(0.20, 0.05)})[0], "reproduced")
+
+# F2: the paper's pattern, its maximum elsewhere, and the aspect ratios the wrong way round.
+def grid(peak, dense, scale):
+    g = {}
+    for pl in (0.1, 0.2, 0.3):
+        for sp in (0.1, 0.3):
+            g[(pl, sp)] = st(scale * (0.1 if pl < 0.25 else dense), 0.005)
+    g[peak] = st(scale * 0.2, 0.005)
+    return g
+paper = {5.0: grid((0.1, 0.3), 0.02, 1.5), 12.0: grid((0.1, 0.3), 0.02, 1.0)}
+check("F2 paper", v.verdict_f2(paper)[0], "reproduced")
+check("F2 peak", v.verdict_f2({5.0: grid((0.2, 0.1), 0.02, 1.5), 12.0: grid((0.1, 0.3), 0.02, 1.0)})[0],
+      "not reproduced")
+check("F2 ratio", v.verdict_f2({5.0: grid((0.1, 0.3), 0.02, 1.0), 12.0: grid((0.1, 0.3), 0.02, 1.5)})[0],
+      "not reproduced")
+check("F2 dense", v.verdict_f2({5.0: grid((0.1, 0.3), 0.15, 1.5), 12.0: grid((0.1, 0.3), 0.15, 1.0)})[0],
+      "not reproduced")
+
+part = {k: {c: x for c, x in g.items() if c[0] < 0.25} for k, g in paper.items()}
+check("F2 partial grid", v.verdict_f2(part)[0], "inconclusive")
+
+# F3: +-5 deg with r_e = 5 the other way is reproduced; 0.5 deg is not; signs in the noise are
+# inconclusive; the same sign, significant, is not.
+def ratios(m5, m12, half, spread=0.1):
+    return {5.0: {"median": st(m5, spread), "outer": st(m5, spread), "inner": st(m5, spread), "half": st(half, 0.5)},
+            12.0: {"median": st(m12, spread), "outer": st(m12, spread), "inner": st(m12, spread),
+                   "half": st(half, 0.5)}}
+check("F3 paper", v.verdict_f3(ratios(-1.0, 1.0, 5.0), 0.1)[0], "reproduced")
+check("F3 small", v.verdict_f3(ratios(-1.0, 1.0, 0.5), 0.1)[0], "not reproduced")
+check("F3 noise", v.verdict_f3(ratios(-0.05, 0.05, 5.0, spread=1.0), 0.1)[0], "inconclusive")
+check("F3 same", v.verdict_f3(ratios(1.0, 1.0, 5.0), 0.1)[0], "not reproduced")
+
+# F4: within 1 deg is reproduced; a 3 deg step beyond the noise is not.
+check("F4 flat", v.verdict_f4({8e-6: st(0.1, 0.2), 16e-6: st(0.3, 0.2)})[0], "reproduced")
+check("F4 step", v.verdict_f4({8e-6: st(0.1, 0.2), 16e-6: st(3.1, 0.2)})[0], "not reproduced")
+
+# Paired differences: by seed, not by position.
+base = [{"params": {v.SEED: s}, "S": 0.1 * s} for s in (1, 2, 3)]
+other = [{"params": {v.SEED: s}, "S": 0.1 * s + 0.01} for s in (3, 1, 2)]
+p = v.paired(base, other, "S")
+if not (abs(p["value"] - 0.01) < 1e-12 and p["spread"] < 1e-12 and p["n"] == 3):
+    bad.append(f"paired: {p}")
+
+# The balance overlap: (2/3) E/(1-nu^2) sqrt(R/2) h^1.5 = 2 pi gamma R, solved by hand for 1e7.
+h = v.balance_overlap(1e7) * 0.25e-6
+f_hertz = (2 / 3) * 1e7 / (1 - 0.0625) * math.sqrt(0.125e-6) * h ** 1.5
+if abs(f_hertz / (2 * math.pi * 0.072 * 0.25e-6) - 1) > 1e-12:
+    bad.append(f"balance_overlap: Hertz {f_hertz} against the bridge")
+
+if bad:
+    print("check_validate_rules: FAIL\n  " + "\n  ".join(bad))
+    sys.exit(1)
+print("check_validate_rules: every rule gives the verdict its numbers call for")

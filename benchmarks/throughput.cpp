@@ -1,6 +1,6 @@
 // drydem throughput benchmark: particle-steps per second of the full step pipeline (kick/drift,
 // neighbour rebuilds when the skin is used up, pair forces, kick) on dense settled Hertz packings
-// with the peer code's settings (LAMMPS timing in ../shared/data/README.md).
+// with the peer code's settings (LAMMPS timing in benchmarks/data/README.md).
 //
 // Workloads (--scene, repeatable):
 //   peer       the CSV as it is (19,712 spheres, 18 x 25 um periodic box)
@@ -32,7 +32,7 @@
 #include <random>
 
 #ifndef DRYDEM_DEFAULT_DATA
-#define DRYDEM_DEFAULT_DATA "../shared/data/dense-hertz-20k.csv"
+#define DRYDEM_DEFAULT_DATA "benchmarks/data/dense-hertz-20k.csv"
 #endif
 
 namespace {

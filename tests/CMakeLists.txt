@@ -8,7 +8,7 @@ foreach(t unit validation neighbors backend cli platelets start_config stability
   target_compile_definitions(test_${t} PRIVATE
     DRYDEM_BINARY="$<TARGET_FILE:drydem>"
     DRYDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    DRYDEM_PEER_DATA="${PROJECT_SOURCE_DIR}/../shared/data/dense-hertz-20k.csv")
+    DRYDEM_PEER_DATA="${PROJECT_SOURCE_DIR}/benchmarks/data/dense-hertz-20k.csv")
   add_dependencies(test_${t} drydem)
   gtest_discover_tests(test_${t} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${t})
 endforeach()

@@ -17,7 +17,8 @@ bool separate_device_memory() { return kOffload && offload_device_count() > 0; }
 
 TEST(Backends, TheEmulatedDeviceIsPresentInX86Builds) {
   // Otherwise the X86 build would fall back to the host and check nothing about mapping.
-  if (std::string(DRYDEM_BACKEND_NAME) == "X86") EXPECT_GT(offload_device_count(), 0);
+  if (std::string(DRYDEM_BACKEND_NAME) != "X86") GTEST_SKIP() << "not an X86 build (" << DRYDEM_BACKEND_NAME << ")";
+  EXPECT_GT(offload_device_count(), 0);
 }
 
 TEST(Backends, KernelResultsReachTheHostOnlyThroughAPull) {

@@ -181,6 +181,19 @@ TopRun asymmetric_top(double wdt, int steps) {
     const Eigen::Vector3d lb = R.transpose() * L;
     E = 0.5 * (lb.x() * lb.x() / I1 + lb.y() * lb.y() / I2 + lb.z() * lb.z() / I3);
   };
+  // The angular momentum as the constituents carry it: their angular velocity omega (what the
+  // contact and drag laws see) through the lab inertia R I R^T. The stored L is untouched
+  // without torque, so comparing L with itself could not fail; this compares the engine's
+  // omega = R I^-1 R^T L with L.
+  auto L_from_omega = [&]() {
+    auto& b = e.bodies();
+    auto& p = e.store();
+    p.wx.pull(); p.wy.pull(); p.wz.pull();
+    b.qw.pull(); b.qx.pull(); b.qy.pull(); b.qz.pull();
+    const Eigen::Matrix3d R = Eigen::Quaterniond(b.qw[0], b.qx[0], b.qy[0], b.qz[0]).toRotationMatrix();
+    const Eigen::Vector3d w(p.wx[0], p.wy[0], p.wz[0]);
+    return Eigen::Vector3d(R * Eigen::Vector3d(I1, I2, I3).asDiagonal() * R.transpose() * w);
+  };
   double E0;
   Eigen::Vector3d L0;
   energy_L(E0, L0);
@@ -192,7 +205,7 @@ TopRun asymmetric_top(double wdt, int steps) {
       Eigen::Vector3d L;
       energy_L(E, L);
       r.max_energy_error = std::max(r.max_energy_error, std::abs(E / E0 - 1));
-      r.max_L_error = std::max(r.max_L_error, (L - L0).norm() / L0.norm());
+      r.max_L_error = std::max(r.max_L_error, (L_from_omega() - L0).norm() / L0.norm());
     }
   }
   return r;
@@ -204,7 +217,7 @@ TEST(AsymmetricTop, ConservesEnergyAndAngularMomentumOverManySteps) {
   // 1e5 steps on the host; the emulated device launches are slow, so it runs 2e4.
   const int steps = kOffload ? 20000 : 100000;
   const TopRun r = asymmetric_top(0.01, steps);
-  EXPECT_LT(r.max_L_error, kDouble ? 1e-13 : 1e-6);   // torque-free: L is never touched
+  EXPECT_LT(r.max_L_error, kDouble ? 1e-13 : 1e-6);   // torque-free: omega must carry L unchanged
   EXPECT_LT(r.max_energy_error, kDouble ? 2e-5 : 1e-3) << "relative energy error " << r.max_energy_error;
 }
 

@@ -395,7 +395,9 @@ double Engine::adaptive_dt(DtBound& which) const {
   const double h_imp = std::pow(15.0 * meff * vrel * vrel / (8.0 * E_eff * std::sqrt(Reff)), 0.4);
   const double h_ref = std::max({double(pair_.max_overlap_ratio) * rmin_, h_imp, 1e-3 * rmin_});
   // Tangential springs also drive rotation: effective inverse mass (1 + R^2 m / I) / m = 3.5 / m.
-  double k = std::max(E_eff * std::sqrt(Reff * h_ref), 3.5 * (8.0 / 3.0) * G_eff * std::sqrt(Reff * h_ref));
+  // Without friction there is no tangential spring, and Hertz alone sets the bound.
+  const double k_t = feat_.friction ? 3.5 * (8.0 / 3.0) * G_eff * std::sqrt(Reff * h_ref) : 0.0;
+  double k = std::max(E_eff * std::sqrt(Reff * h_ref), k_t);
   if (feat_.bridges) {
     const double lambda = bridge_lambda(Real(rmin_), Real(rmin_), cp_.bridge_volume);
     if (lambda > 0) k += cp_.kappa * rmin_ / lambda;

@@ -310,6 +310,31 @@ TEST(Drag, VelocityDecaysExponentiallyAtAnyStep) {
   }
 }
 
+TEST(TimeStep, WithoutFrictionHertzAloneSetsTheContactBound) {
+  // Two spheres at rest, apart: the contact bound at the overlap floor h_ref = 1e-3 R is
+  // safety 2 pi sqrt(m_eff / k), k = E_eff sqrt(R_eff h_ref) without friction; with friction the
+  // tangential spring's 3.5 (8/3) G_eff sqrt(R_eff h_ref) is larger by 3.5 (8/3) G/E (1 - nu^2)
+  // = 3.5 at nu = 0.25, so the step is sqrt(3.5) = 1.87 times smaller.
+  auto step_of = [](double mu) {
+    Config c = bare();
+    c.dt_fixed = 0;
+    c.friction = mu;
+    Scene s;
+    add(s, 5e-6, 5e-6, 5e-6);
+    add(s, 6e-6, 5e-6, 5e-6);
+    Engine e(c, s);
+    e.step();
+    return std::make_pair(e.dt(), c);
+  };
+  const auto [dt0, c0] = step_of(0);
+  const double Reff = kR / 2, meff = sphere_mass() / 2, h_ref = 1e-3 * kR;
+  const double E_eff = c0.youngs_modulus / (1 - c0.poisson_ratio * c0.poisson_ratio);
+  const double want = c0.safety * 2 * kPi * std::sqrt(meff / (E_eff * std::sqrt(Reff * h_ref)));
+  EXPECT_NEAR(dt0 / want, 1.0, kDouble ? 1e-12 : 1e-5);
+  const double dt1 = step_of(0.2).first;
+  EXPECT_NEAR(dt0 / dt1, std::sqrt(3.5), kDouble ? 1e-12 : 1e-5);
+}
+
 TEST(TimeStep, ReportsTheActiveBoundAndStaysBoundedWithoutContacts) {
   Config c = bare();
   c.dt_fixed = 0;

@@ -25,6 +25,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include "config.hpp"
+#include "drydem/constants.hpp"
 #include "engine.hpp"
 #include "scene.hpp"
 #include "shapes.hpp"
@@ -101,9 +102,9 @@ drydem::Config peer_config(const std::string& data) {
 drydem::Scene composition_scene(bool as_spheres) {
   const double R = 0.25e-6, H = 10e-6, V = kBaseLx * kBaseLy * H;
   const drydem::Shape sh = drydem::make_platelet(12, 1, R, 4000);
-  const double vpl = 3.14159265358979 * sh.diameter * sh.diameter / 4 * sh.thickness;
+  const double vpl = drydem::kPi * sh.diameter * sh.diameter / 4 * sh.thickness;
   const int npl = static_cast<int>(std::lround(0.2 * V / vpl));
-  const long long nsp = std::llround(0.3 * V / (4.0 / 3.0 * 3.14159265358979 * R * R * R));
+  const long long nsp = std::llround(0.3 * V / (4.0 / 3.0 * drydem::kPi * R * R * R));
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1, 1);
   drydem::Scene s;
@@ -116,7 +117,7 @@ drydem::Scene composition_scene(bool as_spheres) {
     b.x = (c % 3 + 0.5) * kBaseLx / 3;
     b.y = (c / 3 + 0.5) * kBaseLy / 4;
     b.z = (l + 0.5) * H / layers;
-    const double tilt = 0.08 * u(rng), turn = 3.14159265358979 * u(rng);
+    const double tilt = 0.08 * u(rng), turn = drydem::kPi * u(rng);
     const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ())) *
                                  Eigen::Quaterniond(Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()));
     b.q[0] = q.w(); b.q[1] = q.x(); b.q[2] = q.y(); b.q[3] = q.z();

@@ -1,4 +1,5 @@
 #include "config.hpp"
+#include "drydem/constants.hpp"
 #include "start_config.hpp"
 #include "suggest.hpp"
 #include <algorithm>
@@ -334,7 +335,7 @@ ContactParams contact_params(const Config& c) {
   p.mu_coulomb = Real(c.friction);
   p.mu_roll = Real(c.rolling_friction);
   p.bridge_volume = Real(c.bridge_volume);
-  p.kappa = Real(2 * M_PI * c.surface_tension * std::cos(c.contact_angle));
+  p.kappa = Real(2 * kPi * c.surface_tension * std::cos(c.contact_angle));
   p.d_rupt = Real((1 + c.contact_angle / 2) * std::cbrt(c.bridge_volume));
   p.bridge_needs_contact = c.bridge_needs_contact;
   p.bridge_one_dried = c.bridge_pairs == "one_dried";

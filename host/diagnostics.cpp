@@ -1,4 +1,5 @@
 #include "diagnostics.hpp"
+#include "drydem/constants.hpp"
 #include "checkpoint.hpp"
 #include <Eigen/Geometry>
 #include <cmath>
@@ -17,7 +18,7 @@ Eigen::Matrix3d orientation_tensor(const std::vector<Eigen::Vector3d>& p) {
 
 double polar_angle_deg(const Eigen::Vector3d& p) {
   const double c = std::min(1.0, std::abs(p.z()) / p.norm());
-  return std::acos(c) * 180.0 / 3.14159265358979323846;
+  return std::acos(c) * 180.0 / kPi;
 }
 
 }  // namespace drydem
@@ -93,7 +94,7 @@ DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume
   st.radius.pull();
   st.body.pull();
   for (Index i = 0; i < e.size(); ++i)
-    if (st.body[i] < 0) solid_volume_ += 4.0 / 3.0 * 3.14159265358979323846 * std::pow(double(st.radius[i]), 3);
+    if (st.body[i] < 0) solid_volume_ += 4.0 / 3.0 * kPi * std::pow(double(st.radius[i]), 3);
   solid_volume_ += e.body_count() * platelet_volume;
   area_ = e.config().lx * e.config().ly;
   std::vector<Eigen::Vector3d> p;

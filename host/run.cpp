@@ -13,6 +13,7 @@
 #include "checkpoint.hpp"
 #include "commands.hpp"
 #include "config.hpp"
+#include "drydem/constants.hpp"
 #include "diagnostics.hpp"
 #include "shapes.hpp"
 #include "suggest.hpp"
@@ -370,7 +371,7 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
                   "time.safety = {:g}): coarser than the step docs/accuracy.md recommends{}",
                   cfg.dt_fixed, E.fixed_dt_ratio(), E.fixed_dt_ratio_step(), dt_bound_name(E.fixed_dt_ratio_bound()),
                   cfg.safety,
-                  E.fixed_dt_ratio_bound() == DtBound::Contact && E.fixed_dt_ratio() * cfg.safety > 1 / 3.14159265358979323846
+                  E.fixed_dt_ratio_bound() == DtBound::Contact && E.fixed_dt_ratio() * cfg.safety > 1 / kPi
                       ? ", and above a contact period / pi, where explicit integration of a contact is unstable"
                       : "");
       }

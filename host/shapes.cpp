@@ -1,4 +1,5 @@
 #include "shapes.hpp"
+#include "drydem/constants.hpp"
 #include "csv_table.hpp"
 #include <Eigen/Dense>
 #include <cmath>
@@ -9,7 +10,6 @@
 namespace drydem {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 }
 
 Shape make_platelet(double aspect_ratio, int layers, double R, double density) {

@@ -1,4 +1,5 @@
 #include "start_config.hpp"
+#include "drydem/constants.hpp"
 #include "densify.hpp"
 #include "diagnostics.hpp"
 #include <Eigen/Geometry>
@@ -11,7 +12,6 @@
 namespace drydem {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 std::string fmt_matrix(const Eigen::Matrix3d& A) {
   char b[256];

@@ -7,11 +7,16 @@
 // by tau (about 5.5e-8 s for a 0.25 um alumina sphere in water).
 #pragma once
 #include <cmath>
+#include "drydem/constants.hpp"
 #include "drydem/types.hpp"
 
 namespace drydem {
 
-constexpr Real kPi = Real(3.14159265358979323846);
+// The Stokes drag coefficient 6 pi eta R of a sphere of radius R, N s/m.
+inline Real stokes_coefficient(Real eta, Real R) { return Real(6) * Real(kPi) * eta * R; }
+
+// The carrier's viscosity at height z: air above the drying front, water below.
+inline Real fluid_viscosity(Real z, Real front_z, Real eta_dry, Real eta_wet) { return z > front_z ? eta_dry : eta_wet; }
 
 // One velocity component after a kick of length h under drag rate 1/tau = gamma.
 inline Real drag_kick(Real v, Real a, Real gamma, Real h) {

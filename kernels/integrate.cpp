@@ -18,8 +18,7 @@ DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s
   if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
   Real gamma = 0;
   if (drag) {
-    const Real eta = p.z[i] > s.front_z ? s.eta_dry : s.eta_wet;
-    gamma = Real(6) * kPi * eta * p.radius[i] * im;
+    gamma = stokes_coefficient(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i]) * im;
   }
   p.vx[i] = drag_kick(p.vx[i], ax, gamma, h);
   p.vy[i] = drag_kick(p.vy[i], ay, gamma, h);

@@ -60,8 +60,7 @@ void rigid_reduce(Features f, ParticleView p, BodyView b, StepParams s) {
       Vec3 fi{p.fx[i], p.fy[i], p.fz[i]};
       if (drag) {
         // Stokes drag on each constituent at its own velocity: also a torque on the body.
-        const Real eta = p.z[i] > s.front_z ? s.eta_dry : s.eta_wet;
-        const Real c = Real(6) * kPi * eta * p.radius[i];
+        const Real c = stokes_coefficient(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i]);
         fi -= c * Vec3{p.vx[i], p.vy[i], p.vz[i]};
       }
       const Vec3 d = rotate(q, Vec3{p.ox[i], p.oy[i], p.oz[i]});

@@ -1,5 +1,6 @@
 // Helpers shared by the tests: a configuration with every term off, scenes built in code.
 #pragma once
+#include "drydem/constants.hpp"
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -22,7 +23,7 @@ inline std::string peer_data_path() {
   return e && *e ? e : DRYDEM_PEER_DATA;
 }
 
-constexpr double kPi = 3.14159265358979323846;
+using drydem::kPi;   // drydem/constants.hpp
 constexpr double kR = 0.25e-6;      // the paper's DEM radius, m
 constexpr double kRho = 4000;       // kg/m^3
 

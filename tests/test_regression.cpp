@@ -52,14 +52,25 @@ struct Row {
   double x, y, z, fx, fy, fz;
 };
 
+// The state after 400 steps (key: id) and after 2000 (key: id + kLater).
+constexpr std::int64_t kLater = 1000000000;
+
 std::map<std::int64_t, Row> run_once(const Config& c) {
   Engine e(c, make_scene(c));
-  for (int s = 0; s < 2000; ++s) e.step();
-  const Snapshot q = e.snapshot();
   std::map<std::int64_t, Row> out;
-  for (std::size_t i = 0; i < q.id.size(); ++i) out[q.id[i]] = {q.x[i], q.y[i], q.z[i], q.fx[i], q.fy[i], q.fz[i]};
+  for (int s = 1; s <= 2000; ++s) {
+    e.step();
+    if (s == 400 || s == 2000) {
+      const Snapshot q = e.snapshot();
+      for (std::size_t i = 0; i < q.id.size(); ++i)
+        out[q.id[i] + (s == 2000 ? kLater : 0)] = {q.x[i], q.y[i], q.z[i], q.fx[i], q.fy[i], q.fz[i]};
+    }
+  }
   return out;
 }
+
+// The distance in x and y across the periodic box (a particle may be wrapped in one run only).
+double image(double d, double L) { return std::abs(d - L * std::round(d / L)); }
 
 }  // namespace
 
@@ -70,7 +81,8 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
   if (const char* w = std::getenv("DRYDEM_WRITE_REFERENCE")) {
     ASSERT_TRUE(kDouble) << "write the reference from a double build";
     std::ofstream f(w);
-    f << "# tests/test_regression.cpp: 2000 steps of regression_config(), OFF double build\nid,x,y,z,fx,fy,fz\n";
+    f << "# tests/test_regression.cpp: regression_config() after 400 steps (id) and 2000 steps (id + 1e9), OFF "
+         "double build\nid,x,y,z,fx,fy,fz\n";
     char line[256];
     for (const auto& [id, r] : got) {
       std::snprintf(line, sizeof line, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", static_cast<long long>(id), r.x,
@@ -95,7 +107,8 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
   ASSERT_EQ(ref.size(), got.size());
   // Scales: positions against the DEM radius, forces against the largest reference force.
   double fmax = 0;
-  for (const auto& [id, r] : ref) fmax = std::max({fmax, std::abs(r.fx), std::abs(r.fy), std::abs(r.fz)});
+  for (const auto& [id, r] : ref)
+    if (kDouble || id < kLater) fmax = std::max({fmax, std::abs(r.fx), std::abs(r.fy), std::abs(r.fz)});
   struct Worst {
     double err;
     long long id;
@@ -107,7 +120,12 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
     auto it = got.find(id);
     ASSERT_NE(it, got.end()) << "particle " << id << " is missing";
     const Row& g = it->second;
-    const double dx = std::max({std::abs(g.x - r.x), std::abs(g.y - r.y), std::abs(g.z - r.z)}) / kR;
+    // Float follows double only until the first contacts and bridges form a step apart: here
+    // its largest force differs by 5e-5 of the largest force after 400 steps (the bridges of
+    // the first dried layers act from step 300), 3.5e-3 after 600 and 0.5 after 2000 (measured).
+    // So float is compared after 400 steps, double after 400 and 2000.
+    if (!kDouble && id >= kLater) continue;
+    const double dx = std::max({image(g.x - r.x, c.lx), image(g.y - r.y, c.ly), std::abs(g.z - r.z)}) / kR;
     const double df = std::max({std::abs(g.fx - r.fx), std::abs(g.fy - r.fy), std::abs(g.fz - r.fz)}) / fmax;
     max_dx = std::max(max_dx, dx);
     max_df = std::max(max_df, df);
@@ -116,9 +134,8 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
   }
   // Double: the host's half list against the device's full list sums in another order, and
   // the differences grow through the contacts over 2000 steps: measured 5e-13 R and 5e-13 of the
-  // largest force between the two lists on the host (the next test). Float rounds at 6e-8 to
-  // start with, and the same growth takes it to a few 1e-4 R.
-  const double tol_x = kDouble ? 1e-9 : 1e-3, tol_f = kDouble ? 1e-7 : 3e-2;
+  // largest force between the two lists on the host (the next test).
+  const double tol_x = kDouble ? 1e-9 : 1e-4, tol_f = kDouble ? 1e-7 : 2e-3;
   if (max_dx > tol_x || max_df > tol_f) {
     std::sort(worst.begin(), worst.end(), [](const Worst& a, const Worst& b) { return a.err > b.err; });
     std::string msg;
@@ -129,7 +146,7 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
                   << " of the largest (tolerance " << tol_f << "); the worst entries:\n"
                   << msg;
   }
-  std::printf("regression: %zu particles, largest errors %.3g R and %.3g of the largest force\n", ref.size(), max_dx,
+  std::printf("regression: %zu particle states, largest errors %.3g R and %.3g of the largest force\n", ref.size(), max_dx,
               max_df);
 }
 
@@ -143,12 +160,15 @@ TEST(Regression, TheHalfAndTheFullListAgreeOnTheHost) {
   double dx = 0, df = 0, fmax = 0;
   for (const auto& [id, r] : a) {
     const Row& g = b.at(id);
-    dx = std::max({dx, std::abs(g.x - r.x), std::abs(g.y - r.y), std::abs(g.z - r.z)});
+    if (!kDouble && id >= kLater) continue;
+    dx = std::max({dx, image(g.x - r.x, half.lx), image(g.y - r.y, half.ly), std::abs(g.z - r.z)});
     df = std::max({df, std::abs(g.fx - r.fx), std::abs(g.fy - r.fy), std::abs(g.fz - r.fz)});
     fmax = std::max({fmax, std::abs(r.fx), std::abs(r.fy), std::abs(r.fz)});
   }
+  (void)kLater;
   std::printf("regression: half against full list, largest differences %.3g R and %.3g of the largest force\n",
               dx / kR, df / fmax);
-  EXPECT_LT(dx / kR, kDouble ? 1e-9 : 1e-3);
-  EXPECT_GT(dx, 0.0) << "the two lists sum in another order; bitwise equal would mean one list ran twice";
+  EXPECT_LT(dx / kR, kDouble ? 1e-9 : 1e-4);
+  EXPECT_LT(df / fmax, kDouble ? 1e-7 : 2e-3);
+  EXPECT_GT(df, 0.0) << "the two lists sum in another order; bitwise equal forces would mean one list ran twice";
 }

@@ -54,6 +54,12 @@ check("F2 ratio", v.verdict_f2({5.0: grid((0.1, 0.3), 0.02, 1.0), 12.0: grid((0.
 check("F2 dense", v.verdict_f2({5.0: grid((0.1, 0.3), 0.15, 1.5), 12.0: grid((0.1, 0.3), 0.15, 1.0)})[0],
       "not reproduced")
 
+# The maximum one grid point away but within twice the combined standard error: still the paper's.
+near = {k: dict(g) for k, g in paper.items()}
+for k in near:
+    near[k][(0.2, 0.3)] = st(near[k][(0.1, 0.3)]["value"] * 1.05, 0.02)
+    near[k][(0.1, 0.3)] = st(near[k][(0.1, 0.3)]["value"], 0.02)
+check("F2 within noise", v.verdict_f2(near)[0], "reproduced")
 part = {k: {c: x for c, x in g.items() if c[0] < 0.25} for k, g in paper.items()}
 check("F2 partial grid", v.verdict_f2(part)[0], "inconclusive")
 

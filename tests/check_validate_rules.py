@@ -91,6 +91,21 @@ f_hertz = (2 / 3) * 1e7 / (1 - 0.0625) * math.sqrt(0.125e-6) * h ** 1.5
 if abs(f_hertz / (2 * math.pi * 0.072 * 0.25e-6) - 1) > 1e-12:
     bad.append(f"balance_overlap: Hertz {f_hertz} against the bridge")
 
+# The affine reference on a made-up frame: p at 60 deg from z, S = 0.18, gives
+# atan(tan 60 deg / 0.82) - 60 deg = 4.67 deg.
+try:
+    import h5py
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        with h5py.File(os.path.join(d, "run.h5"), "w") as h:
+            h.create_dataset("frames/0/bodies/pz", data=np.array([0.5, -0.5, 0.5]))
+        got = v.affine_dtheta(d, 0.18)
+        want = math.degrees(math.atan(math.tan(math.radians(60)) / 0.82)) - 60
+        if abs(got - want) > 1e-9 or abs(want - 4.67) > 0.01:
+            bad.append(f"affine_dtheta: {got}, want {want}")
+except ImportError:
+    bad.append("h5py is missing (Debian's python3-h5py)")
+
 if bad:
     print("check_validate_rules: FAIL\n  " + "\n  ".join(bad))
     sys.exit(1)

@@ -110,7 +110,7 @@ struct LoopState {
 constexpr char kMagic[16] = "drydem-ckpt-v4";
 
 // The keys --resume may change; every other key must be as the checkpoint saved it.
-const char* const kResumableKeys[] = {"run.max_time", "run.checkpoint_interval", "run.progress"};
+const char* const kResumableKeys[] = {"run.max_time", "run.checkpoint_interval", "run.progress", "run.threads"};
 
 bool resumable(const std::string& key) {
   for (const char* k : kResumableKeys)
@@ -161,7 +161,7 @@ void check_same_model(const std::string& saved, std::uint64_t saved_hash, const 
     if (!resumable(k) && !a.count(k)) keys += (keys.empty() ? "" : "; ") + k + " is new (" + v + ")";
   throw CheckpointError("the configuration differs from the one the checkpoint ran with (" +
                         (keys.empty() ? std::string("a key's text changed") : keys) + " in " + dir +
-                        "/config.toml); only run.max_time, run.checkpoint_interval and run.progress may change on "
+                        "/config.toml); only run.max_time, run.checkpoint_interval, run.progress and run.threads may change on "
                         "--resume. Undo the change, or start a new run");
 }
 
@@ -604,7 +604,7 @@ int parse_plain_command(CLI::App& app, int argc, char** argv, const char* name) 
 }
 
 int run_main(int argc, char** argv) {
-  // drydem run --resume DIR [--run.max_time T] [--run.checkpoint_interval S] [--run.progress B]:
+  // drydem run --resume DIR [--run.max_time T] [--run.checkpoint_interval S] [--run.progress B] [--run.threads N]:
   // the configuration saved in DIR/config.toml, the state in DIR/checkpoint.bin.
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -618,12 +618,16 @@ int run_main(int argc, char** argv) {
     for (int k = 1; k < argc; ++k) {
       if (k == i || (a == "--resume" && k == i + 1)) continue;
       const std::string o = argv[k];
+      // run.threads too: a run moved to a machine with other cores goes on (with the warning
+      // that the half list's sums then round differently).
       const bool allowed = o.rfind("--run.max_time", 0) == 0 || o.rfind("--run.checkpoint_interval", 0) == 0 ||
-                           o.rfind("--run.progress", 0) == 0 || o == "--quiet" || o == "-q";
+                           o.rfind("--run.progress", 0) == 0 || o.rfind("--run.threads", 0) == 0 || o == "--quiet" ||
+                           o == "-q";
       if (!allowed && !(k > 1 && std::string(argv[k - 1]).rfind("--run.", 0) == 0 &&
                         std::string(argv[k - 1]).find('=') == std::string::npos)) {
         std::fprintf(stderr, "drydem run: error: --resume goes on with the configuration saved in %s/config.toml; "
-                             "only --run.max_time, --run.checkpoint_interval, --run.progress and --quiet may change (got %s)\n",
+                             "only --run.max_time, --run.checkpoint_interval, --run.progress, --run.threads and --quiet may "
+                             "change (got %s)\n",
                      dir.c_str(), o.c_str());
         return kExitConfig;
       }

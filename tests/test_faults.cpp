@@ -216,6 +216,20 @@ TEST(Checkpoint, AResumableKeyChangedOnResumeIsWrittenToConfigToml) {
   H5Fclose(f);
 }
 
+TEST(Checkpoint, AResumeMayChangeTheThreadCountButNotTheModel) {
+  // A run moved to a machine with other cores: --run.threads is a resumable key (the half list
+  // then rounds differently, with a warning); a model key is refused before anything runs.
+  const fs::path d = scratch("threads");
+  interrupted_run(d);
+  const Result bad = cli("run --resume " + (d / "out").string() + " --material.friction 0.3");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--run.threads and --quiet may change (got --material.friction)"), std::string::npos)
+      << bad.output;
+  const Result r = cli("run --resume " + (d / "out").string() + " --run.threads 1" + later_max_time(d / "out"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(read(d / "out" / "config.toml").find("threads = 1"), std::string::npos);
+}
+
 TEST(Checkpoint, AMaxTimeBeforeTheCheckpointIsRefusedAndTheCheckpointKept) {
   const fs::path d = scratch("early");
   interrupted_run(d);

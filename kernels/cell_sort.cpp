@@ -5,18 +5,6 @@
 #include "kernels.hpp"
 
 namespace drydem {
-namespace {
-
-inline Index clampi(Index v, Index lo, Index hi) { return v < lo ? lo : (v > hi ? hi : v); }
-
-inline Index cell_of(const CellGrid& g, Real x, Real y, Real z) {
-  const Index ix = clampi(static_cast<Index>(std::floor(x / g.cx)), 0, g.nx - 1);
-  const Index iy = clampi(static_cast<Index>(std::floor(y / g.cy)), 0, g.ny - 1);
-  const Index iz = clampi(static_cast<Index>(std::floor((z - g.zlo) / g.cz)), 0, g.nz - 1);
-  return (iz * g.ny + iy) * g.nx + ix;
-}
-
-}  // namespace
 
 void exclusive_scan(const Index* in, Index* out, Index n, Index* bs, Index nb) {
   const Index chunk = (n + nb - 1) / nb;

@@ -7,16 +7,9 @@
 #include <utility>
 #include "drydem/params.hpp"
 #include "drydem/store.hpp"
+#include "cell_grid.hpp"
 
 namespace drydem {
-
-// Uniform cell grid: periodic in x and y, clamped in z between zlo and zlo + nz * cz.
-struct CellGrid {
-  Index nx = 1, ny = 1, nz = 1;
-  Real cx = 1, cy = 1, cz = 1;   // cell edge lengths, m (each >= cutoff + skin)
-  Real zlo = 0;
-  Index cells() const { return nx * ny * nz; }
-};
 
 // Full Verlet list with contact history. Slot (i, k) lives at k * n + i so that threads of
 // neighbouring particles read neighbouring addresses on a GPU.

@@ -9,8 +9,6 @@
 namespace drydem {
 namespace {
 
-inline Index clampi(Index v, Index lo, Index hi) { return v < lo ? lo : (v > hi ? hi : v); }
-
 
 // Periodic dimension with n cells: the distinct neighbour offsets are {-1, 0, 1} for n >= 3,
 // {0, 1} for n == 2 (-1 and +1 are the same cell) and {0} for n == 1.
@@ -31,9 +29,8 @@ Index neighbor_build(ParticleView p, CellGrid g, Box box, const Index* cell_star
     const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
     const BodyId bi = p.body[i];
     p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
-    const Index cx = clampi(static_cast<Index>(std::floor(xi / g.cx)), 0, g.nx - 1);
-    const Index cy = clampi(static_cast<Index>(std::floor(yi / g.cy)), 0, g.ny - 1);
-    const Index cz = clampi(static_cast<Index>(std::floor((zi - g.zlo) / g.cz)), 0, g.nz - 1);
+    Index cx, cy, cz;
+    cell_coords(g, xi, yi, zi, cx, cy, cz);
     Index cnt = 0;
     for (Index oz = -1; oz <= 1; ++oz) {
       const Index z = cz + oz;
@@ -44,7 +41,7 @@ Index neighbor_build(ParticleView p, CellGrid g, Box box, const Index* cell_star
         for (Index ox = -1; ox <= 1; ++ox) {
           if (!offset_used(ox, g.nx)) continue;
           const Index x = (cx + ox + g.nx) % g.nx;
-          const Index c = (z * g.ny + y) * g.nx + x;
+          const Index c = cell_index(g, x, y, z);
           for (Index j = cell_start[c]; j < cell_start[c + 1]; ++j) {
             if (j == i || (nl.half && j < i)) continue;
             if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair

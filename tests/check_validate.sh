@@ -29,6 +29,9 @@ assert d["tier"] == "quick" and isinstance(d["commit"], str) and d["commit"]
 folders = [f for f in glob.glob(os.path.join(w, "quick", "runs", "*", "*")) if os.path.isdir(f)]
 assert d["runs"] == len(folders) == 16, (d["runs"], len(folders))
 assert d["not_converged_runs"] == 0 and d["failed_runs"] == 0, d
+assert [g["group"] for g in d["groups"]] == sorted(os.path.basename(f)[:-5] for f in
+        glob.glob(os.path.join(src, "configs", "validation", "quick", "[0-9]*.toml"))), d["groups"]
+assert all(g["finished"] == g["runs"] for g in d["groups"]) and sum(g["runs"] for g in d["groups"]) == 16
 ids = [f["id"] for f in d["findings"]]
 assert ids == ["F1", "F2", "F3", "F4"], ids
 for f in d["findings"]:

@@ -51,7 +51,9 @@ def drying_args(quick):
     return [os.path.join(ROOT, "configs", "demo.toml"),
             "--filament.lz", "3e-6" if quick else "5e-6", "--platelet.aspect_ratio", "5",
             "--box.lx", "5e-6", "--box.ly", "5e-6", "--run.max_time", "2e-6" if quick else "7e-6",
-            "--output.frame_interval", "0", "--output.series_interval", "1e-7"]
+            "--output.frame_interval", "0", "--output.series_interval", "1e-7",
+            # Errors are compared at one time: run to max_time, not to the demo's stop criterion.
+            "--run.stop_speed", "0"]
 
 
 R = 0.25e-6          # sphere radius of the head-on impact, m
@@ -65,7 +67,8 @@ def head_on_args(csv):
     return [os.path.join(ROOT, "configs", "demo.toml"), "--scene.kind", "file", "--scene.file", csv,
             "--box.periodic", "false", "--wall.enabled", "false", "--gravity.enabled", "false",
             "--fluid.drag", "false", "--bridge.enabled", "false", "--drying.enabled", "false",
-            "--run.max_time", "6e-8", "--output.frame_interval", "0", "--output.series_interval", "0"]
+            "--run.max_time", "6e-8", "--output.frame_interval", "0", "--output.series_interval", "0",
+            "--run.stop_speed", "0"]
 
 
 def write_head_on_csv(path):

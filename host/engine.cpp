@@ -7,6 +7,7 @@
 #include <numeric>
 #include <Eigen/Geometry>
 #include "contact_bridge.hpp"
+#include "drag.hpp"
 
 namespace drydem {
 
@@ -328,8 +329,8 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
       const double m = 4.0 / 3.0 * kPi * cfg_.density * Rc * Rc * Rc;
       const double d2 = sh.ox[c] * sh.ox[c] + sh.oy[c] * sh.oy[c] + sh.oz[c] * sh.oz[c];
       rmax = std::max(rmax, std::sqrt(d2));
-      drag += 6 * kPi * eta * Rc;   // stokes_coefficient, in double
-      drag_rot += 6 * kPi * eta * Rc * d2;
+      drag += stokes_coefficient(eta, Rc);
+      drag_rot += stokes_coefficient(eta, Rc) * d2;
       store_.radius[i] = Real(Rc);
       store_.inv_mass[i] = Real(1.0 / m);
       store_.inv_inertia[i] = Real(1.0 / (0.4 * m * Rc * Rc));

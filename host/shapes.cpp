@@ -9,9 +9,6 @@
 
 namespace drydem {
 
-namespace {
-}
-
 Shape make_platelet(double aspect_ratio, int layers, double R, double density) {
   if (!(aspect_ratio >= 1)) throw ConfigError("platelet.aspect_ratio: must be >= 1");
   if (layers < 1) throw ConfigError("platelet.layers: must be >= 1");

@@ -311,9 +311,9 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
     Config t = c;
     t.progress = false;
     std::string tried;
+    char h[32] = "";
     for (int k = 1; k <= 6; ++k) {
       t.lz = c.lz * std::pow(1.25, k);
-      char h[32];
       std::snprintf(h, sizeof h, "%.3g", t.lz);
       tried += (k > 1 ? ", " : "") + std::string(h);
       try {
@@ -330,7 +330,7 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
                     h, tried.c_str());
       throw ConfigError(e.what() + std::string(m));
     }
-    throw ConfigError(e.what() + std::string("; no filament.lz up to ") + tried.substr(tried.rfind(' ') + 1) +
+    throw ConfigError(e.what() + std::string("; no filament.lz up to ") + h +
                       " m builds either: the composition does not pack at this cross-section");
   }
 }

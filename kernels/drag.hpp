@@ -12,8 +12,10 @@
 
 namespace drydem {
 
-// The Stokes drag coefficient 6 pi eta R of a sphere of radius R, N s/m.
-inline Real stokes_coefficient(Real eta, Real R) { return Real(6) * Real(kPi) * eta * R; }
+// The Stokes drag coefficient 6 pi eta R of a sphere of radius R, N s/m (Real in the kernels,
+// double for the host's step bound).
+template <class T>
+inline T stokes_coefficient(T eta, T R) { return T(6) * T(kPi) * eta * R; }
 
 // The carrier's viscosity at height z: air above the drying front, water below.
 inline Real fluid_viscosity(Real z, Real front_z, Real eta_dry, Real eta_wet) { return z > front_z ? eta_dry : eta_wet; }

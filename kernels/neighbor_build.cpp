@@ -9,7 +9,6 @@
 namespace drydem {
 namespace {
 
-
 // Periodic dimension with n cells: the distinct neighbour offsets are {-1, 0, 1} for n >= 3,
 // {0, 1} for n == 2 (-1 and +1 are the same cell) and {0} for n == 1.
 inline bool offset_used(Index off, Index ncell) {

@@ -165,7 +165,6 @@ TEST(Regression, TheHalfAndTheFullListAgreeOnTheHost) {
     df = std::max({df, std::abs(g.fx - r.fx), std::abs(g.fy - r.fy), std::abs(g.fz - r.fz)});
     fmax = std::max({fmax, std::abs(r.fx), std::abs(r.fy), std::abs(r.fz)});
   }
-  (void)kLater;
   std::printf("regression: half against full list, largest differences %.3g R and %.3g of the largest force\n",
               dx / kR, df / fmax);
   EXPECT_LT(dx / kR, kDouble ? 1e-9 : 1e-4);

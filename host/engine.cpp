@@ -155,7 +155,9 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
     body_count_.assign(static_cast<std::size_t>(bodies_.size()) + 1, 0);
     body_cursor_.assign(static_cast<std::size_t>(bodies_.size()) + 1, 0);
     bodies_.members.assign(n, 0);
-    place_constituents(store_.view(), bodies_.view(), box_);
+    StepParams s0 = step_params();
+    s0.dt = 0;
+    place_constituents(feat_, store_.view(), bodies_.view(), box_, s0);
   }
   nl_.allocate(n, cfg.max_neighbors);
   nl_old_.allocate(n, 1);
@@ -352,6 +354,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
 void Engine::compute_forces() {
   StepParams s = step_params();
   s.dt = 0;   // an evaluation, not a step: springs keep their length
+  predict_current(store_.view());   // and the damping sees the velocity itself
   pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s);
   if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s);
 }
@@ -408,7 +411,8 @@ double Engine::adaptive_dt(DtBound& which) const {
   if (d_contact < best) { best = d_contact; which = DtBound::Contact; }
   const double c = cp_.eta_contact * std::sqrt(Reff * h_ref);
   if (c > 0) {
-    // Explicit damping is stable for c dt / m < 2; keep a margin scaled with the safety.
+    // Explicit damping with the predicted velocity (kernels/integrate.cpp) is stable for
+    // c dt / m < 1 (without the prediction, < 2); keep a margin scaled with the safety.
     const double d_damp = std::min(25 * cfg_.safety, 0.5) * meff / c;
     if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
   }
@@ -421,7 +425,7 @@ void Engine::step() {
   Real disp2 = kick_drift(feat_, store_.view(), box_, s0);
   if (feat_.bodies) {
     body_kick_drift(feat_, bodies_.view(), box_, s0);
-    const Real d = place_constituents(store_.view(), bodies_.view(), box_);
+    const Real d = place_constituents(feat_, store_.view(), bodies_.view(), box_, s0);
     disp2 = std::isfinite(double(d)) && d <= disp2 ? disp2 : d;
   }
   time_ += dt_;

@@ -3,6 +3,7 @@
 #include <unistd.h>
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <cmath>
 #include <cstdio>
@@ -107,7 +108,10 @@ struct LoopState {
 };
 
 // v4: a checksum footer (checkpoint.cpp) and the resolved configuration with its hash.
-constexpr char kMagic[16] = "drydem-ckpt-v4";
+// v5: the predicted velocity of the damping (kernels/integrate.cpp) changed the trajectory,
+// so a v4 checkpoint cannot continue bitwise.
+constexpr char kMagic[16] = "drydem-ckpt-v5";
+constexpr std::size_t kMagicStem = 12;   // "drydem-ckpt-": the rest is the format version
 
 // The keys --resume may change; every other key must be as the checkpoint saved it.
 const char* const kResumableKeys[] = {"run.max_time", "run.checkpoint_interval", "run.progress", "run.threads"};
@@ -137,6 +141,7 @@ std::map<std::string, std::string> resolved_values(const std::string& text) {
 }
 
 // The model a checkpoint belongs to: the resolved configuration without the resumable keys.
+// Changing which keys are resumable changes this hash: bump kMagic's version with it.
 std::string model_text(const std::string& resolved) {
   std::string m;
   for (const auto& [k, v] : resolved_values(resolved))
@@ -160,7 +165,7 @@ void check_same_model(const std::string& saved, std::uint64_t saved_hash, const 
   for (const auto& [k, v] : b)
     if (!resumable(k) && !a.count(k)) keys += (keys.empty() ? "" : "; ") + k + " is new (" + v + ")";
   throw CheckpointError("the configuration differs from the one the checkpoint ran with (" +
-                        (keys.empty() ? std::string("a key's text changed") : keys) + " in " + dir +
+                        (keys.empty() ? std::string("no key differs: the checkpoint was hashed by another build of drydem") : keys) + " in " + dir +
                         "/config.toml); only run.max_time, run.checkpoint_interval, run.progress and run.threads may change on "
                         "--resume. Undo the change, or start a new run");
 }
@@ -196,7 +201,15 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
     validate(cfg);
     if (resume) {
       ck = std::make_unique<BlobReader>(read_checkpoint_file(ckpt_path));
-      for (char c : kMagic) ck->expect(c, "the file type (not a drydem checkpoint)");
+      char magic[sizeof kMagic];
+      for (char& c : magic) ck->get(c);
+      if (std::memcmp(magic, kMagic, kMagicStem) != 0) throw CheckpointError("the file type (not a drydem checkpoint)");
+      if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
+        magic[sizeof magic - 1] = '\0';
+        throw CheckpointError(std::string("it was written by another version of drydem (format ") +
+                              (magic + kMagicStem) + "; this build reads " + (kMagic + kMagicStem) +
+                              "); rerun without --resume, or resume with the drydem that wrote it");
+      }
       ck->expect(std::string(DRYDEM_BACKEND_NAME), "the backend");
       ck->expect(static_cast<int>(sizeof(Real)), "the precision");
     }

@@ -1,5 +1,13 @@
 // integrate: velocity Verlet for free spheres, with drag integrated exactly and the rolling
 // resistance applied as a stop that never reverses omega.
+//
+// The velocity-dependent contact forces (viscous normal damping, drag on platelet
+// constituents) at t + dt need v(t + dt), which the second half kick is about to compute from
+// them. Using the mid-step velocity there instead would make the damping first order in dt.
+// kick_drift therefore also predicts u = v(t + dt/2) + dt/2 a(t), which differs from v(t + dt)
+// by O(dt^2), and the pair forces damp with u: the step stays second order (docs/model.md).
+// The tangential spring grows with the mid-step velocity, which is the midpoint rule for its
+// length and second order as it stands.
 #include <cmath>
 #include "contact_rolling.hpp"
 #include "drag.hpp"
@@ -11,8 +19,9 @@ namespace drydem {
 namespace {
 
 // Half kick of particle i by h: v from forces (drag exact), w from torques then rolling stop.
+// With `predict`, also u: a second half kick of the new v under the same forces.
 DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s, bool gravity,
-                      bool drag, bool rolling, Real h) {
+                      bool drag, bool rolling, Real h, bool predict = false) {
   const Real im = p.inv_mass[i];
   Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
   if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
@@ -20,9 +29,15 @@ DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s
   if (drag) {
     gamma = stokes_coefficient(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i]) * im;
   }
-  p.vx[i] = drag_kick(p.vx[i], ax, gamma, h);
-  p.vy[i] = drag_kick(p.vy[i], ay, gamma, h);
-  p.vz[i] = drag_kick(p.vz[i], az, gamma, h);
+  const Real vx = drag_kick(p.vx[i], ax, gamma, h);
+  const Real vy = drag_kick(p.vy[i], ay, gamma, h);
+  const Real vz = drag_kick(p.vz[i], az, gamma, h);
+  p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
+  if (predict) {
+    p.ux[i] = drag_kick(vx, ax, gamma, h);
+    p.uy[i] = drag_kick(vy, ay, gamma, h);
+    p.uz[i] = drag_kick(vz, az, gamma, h);
+  }
   const Real iI = p.inv_inertia[i];
   Vec3 w{p.wx[i] + h * p.tx[i] * iI, p.wy[i] + h * p.ty[i] * iI, p.wz[i] + h * p.tz[i] * iI};
   if (rolling) w = rolling_stop(w, h * p.roll[i] * iI);
@@ -37,8 +52,6 @@ inline bool state_finite(const ParticleView& p, Index i, Real a2, Real v2, Real 
          std::isfinite(w2);
 }
 
-
-
 }  // namespace
 
 Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
@@ -49,7 +62,7 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
   for (Index i = 0; i < n; ++i) {
     if (p.body[i] >= 0) continue;   // platelet constituents follow their body
-    half_kick(p, i, s, grav, drag, roll, h);
+    half_kick(p, i, s, grav, drag, roll, h, true);
     Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
     if (box.periodic_x) x = wrap(x, box.lx);
     if (box.periodic_y) y = wrap(y, box.ly);
@@ -89,6 +102,14 @@ KickOut kick(Features f, ParticleView p, StepParams s) {
   out.kinetic = ke;
   out.nonfinite = bad;
   return out;
+}
+
+void predict_current(ParticleView p) {
+  const Index n = p.n;
+  DRYDEM_FOR(firstprivate(p))
+  for (Index i = 0; i < n; ++i) {
+    p.ux[i] = p.vx[i]; p.uy[i] = p.vy[i]; p.uz[i] = p.vz[i];
+  }
 }
 
 }  // namespace drydem

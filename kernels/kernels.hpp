@@ -73,8 +73,11 @@ struct KickOut {
   Real kinetic = 0;   // translational + rotational kinetic energy, J
   Index nonfinite = 0;
 };
+// kick_drift also writes u, the velocity predicted to the end of the step, for the damping.
 Real kick_drift(Features f, ParticleView p, Box box, StepParams s);
 KickOut kick(Features f, ParticleView p, StepParams s);
+// u = v for every particle: forces evaluated outside a step (dt = 0) see the velocity itself.
+void predict_current(ParticleView p);
 
 // rigid_body: constituent forces and torques (plus Stokes drag at each constituent's velocity)
 // summed to the bodies: F = sum f_i, T = sum (r_i - r_cm) x f_i + sum t_i; deterministic
@@ -84,8 +87,9 @@ void rigid_reduce(Features f, ParticleView p, BodyView b, StepParams s);
 void body_kick_drift(Features f, BodyView b, Box box, StepParams s);
 // Second half kick and the reductions (constituent speed bound |v| + |omega| r_max).
 KickOut body_kick(Features f, BodyView b, StepParams s);
-// Constituent positions, velocities and angular velocities from the body poses; returns the
-// largest squared displacement since the last neighbour build.
-Real place_constituents(ParticleView p, BodyView b, Box box);
+// Constituent positions, velocities and angular velocities from the body poses, and u, the
+// constituent velocity predicted to the end of the step from the bodies' forces and torques
+// (s.dt = 0: u = v); returns the largest squared displacement since the last neighbour build.
+Real place_constituents(Features f, ParticleView p, BodyView b, Box box, StepParams s);
 
 }  // namespace drydem

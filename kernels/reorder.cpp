@@ -30,6 +30,7 @@ void ParticleStore::for_each_real(F&& f) {
 void ParticleStore::resize(Index n) {
   n_ = n;
   for_each_real([n](DeviceArray<Real>& a) { a.assign(static_cast<std::size_t>(n), Real(0)); });
+  for (auto* a : {&ux, &uy, &uz}) a->assign(static_cast<std::size_t>(n), Real(0));
   id.assign(static_cast<std::size_t>(n), 0);
   body.assign(static_cast<std::size_t>(n), -1);
 }
@@ -39,6 +40,7 @@ ParticleView ParticleStore::view() const {
   v.n = n_;
   v.x = x.device(); v.y = y.device(); v.z = z.device();
   v.vx = vx.device(); v.vy = vy.device(); v.vz = vz.device();
+  v.ux = ux.device(); v.uy = uy.device(); v.uz = uz.device();
   v.wx = wx.device(); v.wy = wy.device(); v.wz = wz.device();
   v.fx = fx.device(); v.fy = fy.device(); v.fz = fz.device();
   v.tx = tx.device(); v.ty = ty.device(); v.tz = tz.device();
@@ -77,10 +79,12 @@ void ParticleStore::pull_all() {
 
 void ParticleStore::reorder(const Index* perm) {
   DeviceArray<Real> tmp(static_cast<std::size_t>(n_));
-  for_each_real([&](DeviceArray<Real>& a) {
+  auto gather = [&](DeviceArray<Real>& a) {
     gather_real(a.device(), tmp.device(), perm, n_);
     a.swap(tmp);
-  });
+  };
+  for_each_real(gather);
+  for (auto* a : {&ux, &uy, &uz}) gather(*a);
   DeviceArray<ParticleId> tid(static_cast<std::size_t>(n_));
   gather_pid(id.device(), tid.device(), perm, n_);
   id.swap(tid);
@@ -90,7 +94,7 @@ void ParticleStore::reorder(const Index* perm) {
 }
 
 std::size_t ParticleStore::bytes() const {
-  return static_cast<std::size_t>(n_) * (28 * sizeof(Real) + sizeof(ParticleId) + sizeof(BodyId));
+  return static_cast<std::size_t>(n_) * (31 * sizeof(Real) + sizeof(ParticleId) + sizeof(BodyId));
 }
 
 void BodyStore::resize(Index n) {

@@ -59,9 +59,9 @@ void rigid_reduce(Features f, ParticleView p, BodyView b, StepParams s) {
       const Index i = b.members[m];
       Vec3 fi{p.fx[i], p.fy[i], p.fz[i]};
       if (drag) {
-        // Stokes drag on each constituent at its own velocity: also a torque on the body.
+        // Stokes drag on each constituent at its own (predicted) velocity: also a torque on the body.
         const Real c = stokes_coefficient(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i]);
-        fi -= c * Vec3{p.vx[i], p.vy[i], p.vz[i]};
+        fi -= c * Vec3{p.ux[i], p.uy[i], p.uz[i]};
       }
       const Vec3 d = rotate(q, Vec3{p.ox[i], p.oy[i], p.oz[i]});
       F += fi;
@@ -136,10 +136,12 @@ KickOut body_kick(Features f, BodyView b, StepParams s) {
   return out;
 }
 
-Real place_constituents(ParticleView p, BodyView b, Box box) {
+Real place_constituents(Features f, ParticleView p, BodyView b, Box box, StepParams s) {
   const Index n = p.n;
+  const Real h = Real(0.5) * s.dt;
+  const bool grav = f.gravity;
   Real disp2 = 0;
-  DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, b, box))
+  DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, b, box, s))
   for (Index i = 0; i < n; ++i) {
     const BodyId k = p.body[i];
     if (k < 0) continue;
@@ -151,9 +153,18 @@ Real place_constituents(ParticleView p, BodyView b, Box box) {
     if (box.periodic_x) x = wrap(x, box.lx);
     if (box.periodic_y) y = wrap(y, box.ly);
     p.x[i] = x; p.y[i] = y; p.z[i] = b.z[k] + d.z;
-    const Vec3 v = Vec3{b.vx[k], b.vy[k], b.vz[k]} + cross(w, d);
+    const Vec3 vb{b.vx[k], b.vy[k], b.vz[k]};
+    const Vec3 v = vb + cross(w, d);
     p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
     p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
+    // The prediction: a second half kick under the forces and torque of the step's start
+    // (the rolling stop left out: it acts on the spin, which the damping does not see).
+    const Real im = b.inv_mass[k];
+    Vec3 a{b.fx[k] * im, b.fy[k] * im, b.fz[k] * im};
+    if (grav) { a.x += s.gx; a.y += s.gy; a.z += s.gz; }
+    const Vec3 Lu{L.x + h * b.tx[k], L.y + h * b.ty[k], L.z + h * b.tz[k]};
+    const Vec3 u = (vb + h * a) + cross(rotate(q, omega_body(b, k, q, Lu)), d);
+    p.ux[i] = u.x; p.uy[i] = u.y; p.uz[i] = u.z;
     const Real d2 = displacement2(p, i, box);
     disp2 = d2 > disp2 ? d2 : disp2;
   }

@@ -2,6 +2,7 @@
 // Coulomb friction on an incline, rolling resistance, Richefeu bridges, Stokes drag).
 #include <gtest/gtest.h>
 #include <cmath>
+#include <cstdio>
 #include "contact_hertz.hpp"
 #include "test_util.hpp"
 
@@ -86,6 +87,113 @@ TEST(Restitution, DecreasesMonotonicallyWithContactViscosity) {
     EXPECT_LT(e, prev) << "eta " << eta;
     EXPECT_GT(e, 0) << "eta " << eta;
     prev = e;
+  }
+}
+
+namespace {
+
+// The head-on pair of docs/accuracy.md's damping check: R = 0.25 um, rho = 4000, E = 1e7,
+// nu = 0.25, eta_eff = 0.1 Pa s, 0.1 m/s, the step chosen by time.safety. `phase` in [0, 1)
+// moves the start gap by that fraction of a step's travel, so the contact starts at a
+// different point within a step.
+Impact damped_head_on(double safety, double phase = 0, double eta = 0.1) {
+  Config c = bare();
+  c.contact_viscosity = eta;
+  c.dt_fixed = 0;
+  c.safety = safety;
+  const double v = 0.1;
+  Scene s0;
+  add(s0, -kR - 1e-10, 5e-6, 5e-6, v / 2);
+  add(s0, kR + 1e-10, 5e-6, 5e-6, -v / 2);
+  const double dt = Engine(c, s0).dt();   // the step before contact, set by the contact bound
+  const double gap = 2e-10 + phase * v * dt;
+  Scene s;
+  add(s, -kR - gap / 2, 5e-6, 5e-6, v / 2);
+  add(s, kR + gap / 2, 5e-6, 5e-6, -v / 2);
+  Engine e(c, s);
+  auto overlap = [&](const Snapshot& q) { return 2 * kR - (q.x[1] - q.x[0]); };
+  const ContactPass p = pass_through_contact(e, overlap, 1000000);
+  EXPECT_GT(p.t_out, p.t_in);
+  Impact out;
+  out.duration = p.t_out - p.t_in;
+  out.max_overlap = p.hmax;
+  out.v_after = p.last.vx[1] - p.last.vx[0];
+  return out;
+}
+
+// The same impact by brute force: m_eff h'' = -k h^(3/2) - eta sqrt(R_eff h) h' (the Hertz
+// and viscous laws of MODEL.md section 2 in the pair's relative coordinate), RK4 with `n`
+// steps per unit of the undamped contact time scale, the exit interpolated.
+Impact damped_reference(int n, double eta = 0.1) {
+  const double v = 0.1, meff = sphere_mass() / 2, Reff = kR / 2;
+  const double k = 2.0 / 3.0 * (1e7 / (1 - 0.0625)) * std::sqrt(Reff);
+  const double hmax = std::pow(5 * meff * v * v / (4 * k), 0.4);
+  const double dt = hmax / v / n;
+  auto acc = [&](double h, double hd) {
+    const double hp = h > 0 ? h : 0;
+    return (-k * hp * std::sqrt(hp) - eta * std::sqrt(Reff * hp) * hd) / meff;
+  };
+  double h = 0, hd = v, t = 0, peak = 0;
+  while (true) {
+    const double k1h = hd, k1v = acc(h, hd);
+    const double k2h = hd + 0.5 * dt * k1v, k2v = acc(h + 0.5 * dt * k1h, hd + 0.5 * dt * k1v);
+    const double k3h = hd + 0.5 * dt * k2v, k3v = acc(h + 0.5 * dt * k2h, hd + 0.5 * dt * k2v);
+    const double k4h = hd + dt * k3v, k4v = acc(h + dt * k3h, hd + dt * k3v);
+    const double h1 = h + dt / 6 * (k1h + 2 * k2h + 2 * k3h + k4h);
+    const double hd1 = hd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (h1 <= 0 && t > 0) {
+      Impact out;
+      out.duration = t + dt * h / (h - h1);
+      out.max_overlap = peak;
+      out.v_after = -hd1;   // separating: h' < 0
+      return out;
+    }
+    h = h1; hd = hd1; t += dt; peak = std::max(peak, h);
+  }
+}
+
+}  // namespace
+
+TEST(Restitution, DampedContactTimeAndRestitutionConvergeAtSecondOrder) {
+  // The reference is converged: halving its step changes t_c and e by under 1e-7.
+  const Impact ref = damped_reference(200000), ref2 = damped_reference(100000);
+  ASSERT_NEAR(ref2.duration / ref.duration, 1.0, 1e-7);
+  ASSERT_NEAR(ref2.v_after / ref.v_after, 1.0, 1e-7);
+  const double e_ref = ref.v_after / 0.1;
+  ASSERT_GT(e_ref, 0.3);
+  ASSERT_LT(e_ref, 0.9);   // a strongly damped impact (e = 0.6003): the damping decides it
+  // Each error is the mean over 16 start phases across a step: where a contact starts and
+  // ends within a step scatters e by about 1e-2 at the default step (docs/accuracy.md), which
+  // would otherwise hide the order.
+  constexpr int kSteps = 4, kPhases = 16;
+  const double safeties[kSteps] = {0.1, 0.05, 0.025, 0.0125};
+  double err_t[kSteps], err_e[kSteps];
+  for (int k = 0; k < kSteps; ++k) {
+    double st = 0, se = 0;
+    for (int ph = 0; ph < kPhases; ++ph) {
+      const Impact r = damped_head_on(safeties[k], (ph + 0.5) / kPhases);
+      st += r.duration / ref.duration - 1;
+      se += r.v_after / 0.1 - e_ref;
+    }
+    err_t[k] = st / kPhases;
+    err_e[k] = se / kPhases;
+    std::printf("safety %-6g t_c error %+.3e  e error %+.3e (e reference %.6f)\n", safeties[k], err_t[k], err_e[k],
+                e_ref);
+  }
+  // The default step (0.05): t_c within 0.3 % (the mid-step velocity missed it by 2.5 %).
+  EXPECT_LT(std::abs(err_t[1]), 3e-3);
+  EXPECT_LT(std::abs(err_e[1]), 1.5e-2);
+  if (kDouble) {
+    // e: second order between every pair of steps (the mid-step velocity gave order 1 or less).
+    for (int k = 0; k + 1 < kSteps; ++k) {
+      const double order = std::log2(std::abs(err_e[k] / err_e[k + 1]));
+      EXPECT_GT(order, 1.7) << "e, safety " << safeties[k] << " to " << safeties[k + 1];
+      EXPECT_LT(order, 2.4) << "e, safety " << safeties[k] << " to " << safeties[k + 1];
+    }
+    // t_c: its error changes sign near 0.1, so its order shows at the finer steps.
+    const double order_t = std::log2(std::abs(err_t[2] / err_t[3]));
+    EXPECT_GT(order_t, 1.5) << "t_c, safety 0.025 to 0.0125";
+    EXPECT_LT(order_t, 2.5) << "t_c, safety 0.025 to 0.0125";
   }
 }
 

@@ -11,7 +11,9 @@ namespace drydem {
 struct ParticleView {
   Index n = 0;
   Real *x, *y, *z;          // position, m
-  Real *vx, *vy, *vz;       // velocity, m/s
+  Real *vx, *vy, *vz;       // velocity, m/s (at mid-step between kick_drift and kick)
+  Real *ux, *uy, *uz;       // velocity predicted to the end of the step, m/s: what the
+                            // velocity-dependent forces see (kick_drift, place_constituents)
   Real *wx, *wy, *wz;       // angular velocity, rad/s
   Real *fx, *fy, *fz;       // force, N (contacts + wall; gravity and drag act in integrate)
   Real *tx, *ty, *tz;       // torque, N m
@@ -43,6 +45,9 @@ class ParticleStore {
 
   DeviceArray<Real> x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz, roll;
   DeviceArray<Real> radius, inv_mass, inv_inertia, x0, y0, z0, wzx, wzy, wzz, ox, oy, oz;
+  // The predicted velocity: rewritten before every use, so not part of a checkpoint
+  // (real_fields), but reordered with the rest.
+  DeviceArray<Real> ux, uy, uz;
   DeviceArray<ParticleId> id;
   DeviceArray<BodyId> body;
 

@@ -265,7 +265,16 @@ FolderState folder_state(const std::string& dir) {
     return f;
   }
   if (fs::exists(dir + "/checkpoint.bin")) {
-    f.status = RunStatus::Interrupted;
+    if (file_code == kExitConfig) {
+      // The last resume was refused (another drydem version's checkpoint, a changed key):
+      // trying again refuses again. The checkpoint stays; the user decides.
+      f.status = RunStatus::Failed;
+      f.exit_code = file_code;
+      f.message = "its checkpoint cannot be resumed (drydem run --resume exited 2; the reason is in " + dir +
+                  "/sweep-run.log): remove " + dir + "/checkpoint.bin to start the run again";
+      return f;
+    }
+    f.status = RunStatus::Interrupted;   // exit 5, or killed (137) after a periodic checkpoint
     return f;
   }
   f.sim_time = -1;

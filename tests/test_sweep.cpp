@@ -432,6 +432,18 @@ TEST(Sweep, StatusReadsTheRunFoldersIntoSweepJsonAndSaysWhatIsLeft) {
   EXPECT_EQ(sh_out(status, &o), 7) << o;
   EXPECT_EQ(statuses()["friction-0.5"]["status"], "running");
   close(fd);
+  // A checkpoint whose resume was refused (exit 2: another version's, or a key changed) is a
+  // failure that says what to do, not an interrupted run retried forever.
+  std::ofstream(out / "friction-0.2" / "exit_code") << "2\n";
+  EXPECT_EQ(sh_out(status, &o), 7) << o;
+  EXPECT_EQ(statuses()["friction-0.2"]["status"], "failed");
+  EXPECT_NE(statuses()["friction-0.2"]["message"].get<std::string>().find("remove"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "friction-0.2" / "checkpoint.bin")) << "nothing is deleted";
+  // Killed after a periodic checkpoint (137): still resumable.
+  std::ofstream(out / "friction-0.2" / "exit_code") << "137\n";
+  EXPECT_EQ(sh_out(status, &o), 7) << o;
+  EXPECT_EQ(statuses()["friction-0.2"]["status"], "interrupted");
+  fs::remove(out / "friction-0.2" / "exit_code");
   // Every run finished, two failed: 6. Every run complete: 0.
   fs::remove(out / "friction-0.2" / "checkpoint.bin");
   for (const char* r : {"friction-0.2", "friction-0.5"}) summary(r, {{"status", "completed"}});

@@ -125,14 +125,17 @@ target_link_libraries(drydem_host PUBLIC drydem_core Eigen3::Eigen CLI11::CLI11
 target_sources(drydem_host INTERFACE $<TARGET_OBJECTS:drydem_kernels>)
 add_dependencies(drydem_host drydem_kernels)
 
-# The commit of the source, for run.h5's root attributes (refreshed at every configure, which
-# scripts/build runs each time); only output.cpp sees it, so a new commit recompiles one file.
-execute_process(COMMAND git -C "${PROJECT_SOURCE_DIR}" describe --always --dirty --abbrev=12
-                OUTPUT_VARIABLE DRYDEM_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT DRYDEM_COMMIT)
-  set(DRYDEM_COMMIT "unknown")
-endif()
-set_source_files_properties(host/output.cpp PROPERTIES COMPILE_DEFINITIONS "DRYDEM_COMMIT=\"${DRYDEM_COMMIT}\"")
+# The commit of the source, for run.h5's root attributes: generated/drydem_commit.hpp is
+# rewritten at every build where the commit changed (a configure-time stamp went stale when a
+# build folder was rebuilt after a commit without configuring); only output.cpp includes it.
+set(DRYDEM_COMMIT_HEADER "${CMAKE_BINARY_DIR}/generated/drydem_commit.hpp")
+add_custom_target(drydem_commit ALL
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${DRYDEM_COMMIT_HEADER}
+          -P ${PROJECT_SOURCE_DIR}/cmake/commit.cmake
+  BYPRODUCTS ${DRYDEM_COMMIT_HEADER}
+  COMMENT "the source's commit")
+add_dependencies(drydem_host drydem_commit)
+set_source_files_properties(host/output.cpp PROPERTIES INCLUDE_DIRECTORIES "${CMAKE_BINARY_DIR}/generated")
 
 add_executable(drydem host/main.cpp)
 target_link_libraries(drydem PRIVATE drydem_host)

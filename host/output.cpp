@@ -1,3 +1,4 @@
+#include "drydem_commit.hpp"   // DRYDEM_COMMIT, generated at build time (cmake/commit.cmake)
 #include "output.hpp"
 #include "checkpoint.hpp"
 #include "diagnostics.hpp"

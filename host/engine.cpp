@@ -155,17 +155,14 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
     body_count_.assign(static_cast<std::size_t>(bodies_.size()) + 1, 0);
     body_cursor_.assign(static_cast<std::size_t>(bodies_.size()) + 1, 0);
     bodies_.members.assign(n, 0);
-    StepParams s0 = step_params();
-    s0.dt = 0;
-    place_constituents(feat_, store_.view(), bodies_.view(), box_, s0);
+    place_constituents(feat_, store_.view(), bodies_.view(), box_, evaluation_params());
   }
   nl_.allocate(n, cfg.max_neighbors);
   nl_old_.allocate(n, 1);
   block_sums_.assign(kScanBlocks, 0);
   rebuild();
   compute_forces();
-  StepParams s0 = step_params();
-  s0.dt = 0;   // a kick of zero length changes nothing and measures a_max, v_max, energy
+  const StepParams s0 = evaluation_params();   // a kick of zero length measures a_max, v_max, energy
   kick_ = kick(feat_, store_.view(), s0);
   if (feat_.bodies) {
     merge(kick_, body_kick(feat_, bodies_.view(), s0));
@@ -222,6 +219,12 @@ void Engine::check_derived(const Scene& sc) {
 double Engine::front_z() const {
   if (cfg_.drying) return std::max(0.0, front_start_ - cfg_.front_speed * time_);
   return cfg_.medium == "air" ? -kFar : kFar;
+}
+
+StepParams Engine::evaluation_params() const {
+  StepParams s = step_params();
+  s.dt = 0;
+  return s;
 }
 
 StepParams Engine::step_params() const {
@@ -352,8 +355,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
 }
 
 void Engine::compute_forces() {
-  StepParams s = step_params();
-  s.dt = 0;   // an evaluation, not a step: springs keep their length
+  const StepParams s = evaluation_params();
   predict_current(store_.view());   // and the damping sees the velocity itself
   pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s);
   if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s);

@@ -97,6 +97,8 @@ class Engine {
 
  private:
   StepParams step_params() const;
+  // The same at dt = 0: an evaluation, not a step (springs keep their length, kicks change nothing).
+  StepParams evaluation_params() const;
   void choose_dt();
   double adaptive_dt(DtBound& which) const;   // the smallest bound of docs/model.md section 7
   void check_finite();

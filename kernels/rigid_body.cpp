@@ -21,11 +21,17 @@ DRYDEM_INLINE Vec3 omega_body(const BodyView& b, Index k, const Quat& q, Vec3 L)
 }
 
 
-DRYDEM_INLINE void body_half_kick(const BodyView& b, Index k, const StepParams& s, bool gravity, bool rolling, Real h) {
+// The body's acceleration F/M (+ g): the half kicks' and the prediction's.
+DRYDEM_INLINE Vec3 body_accel(const BodyView& b, Index k, const StepParams& s, bool gravity) {
   const Real im = b.inv_mass[k];
-  Real ax = b.fx[k] * im, ay = b.fy[k] * im, az = b.fz[k] * im;
-  if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
-  b.vx[k] += h * ax; b.vy[k] += h * ay; b.vz[k] += h * az;
+  Vec3 a{b.fx[k] * im, b.fy[k] * im, b.fz[k] * im};
+  if (gravity) { a.x += s.gx; a.y += s.gy; a.z += s.gz; }
+  return a;
+}
+
+DRYDEM_INLINE void body_half_kick(const BodyView& b, Index k, const StepParams& s, bool gravity, bool rolling, Real h) {
+  const Vec3 a = body_accel(b, k, s, gravity);
+  b.vx[k] += h * a.x; b.vy[k] += h * a.y; b.vz[k] += h * a.z;
   Vec3 L{b.lx[k] + h * b.tx[k], b.ly[k] + h * b.ty[k], b.lz[k] + h * b.tz[k]};
   if (rolling && b.roll[k] > Real(0)) {
     // Rolling resistance (MODEL.md): an angular impulse s along -omega/|omega|, at most
@@ -112,13 +118,12 @@ KickOut body_kick(Features f, BodyView b, StepParams s) {
   for (Index k = 0; k < nb; ++k) {
     body_half_kick(b, k, s, grav, roll, h);
     const Real im = b.inv_mass[k];
-    Real ax = b.fx[k] * im, ay = b.fy[k] * im, az = b.fz[k] * im;
-    if (grav) { ax += s.gx; ay += s.gy; az += s.gz; }
+    const Vec3 acc = body_accel(b, k, s, grav);
     const Quat q = body_q(b, k);
     const Vec3 L{b.lx[k], b.ly[k], b.lz[k]};
     const Vec3 w = rotate(q, omega_body(b, k, q, L));
     const Real v2 = b.vx[k] * b.vx[k] + b.vy[k] * b.vy[k] + b.vz[k] * b.vz[k];
-    const Real a2 = ax * ax + ay * ay + az * az;
+    const Real a2 = norm2(acc);
     // The fastest constituent moves at most |v| + |omega| r_max.
     const Real vc = std::sqrt(v2) + norm(w) * b.rmax[k];
     amax2 = a2 > amax2 ? a2 : amax2;
@@ -159,9 +164,7 @@ Real place_constituents(Features f, ParticleView p, BodyView b, Box box, StepPar
     p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
     // The prediction: a second half kick under the forces and torque of the step's start
     // (the rolling stop left out: it acts on the spin, which the damping does not see).
-    const Real im = b.inv_mass[k];
-    Vec3 a{b.fx[k] * im, b.fy[k] * im, b.fz[k] * im};
-    if (grav) { a.x += s.gx; a.y += s.gy; a.z += s.gz; }
+    const Vec3 a = body_accel(b, k, s, grav);
     const Vec3 Lu{L.x + h * b.tx[k], L.y + h * b.ty[k], L.z + h * b.tz[k]};
     const Vec3 u = (vb + h * a) + cross(rotate(q, omega_body(b, k, q, Lu)), d);
     p.ux[i] = u.x; p.uy[i] = u.y; p.uz[i] = u.z;

@@ -92,13 +92,15 @@ TEST(Restitution, DecreasesMonotonicallyWithContactViscosity) {
 
 namespace {
 
-// The head-on pair of docs/accuracy.md's damping check: R = 0.25 um, rho = 4000, E = 1e7,
-// nu = 0.25, eta_eff = 0.1 Pa s, 0.1 m/s, the step chosen by time.safety. `phase` in [0, 1)
+constexpr double kEtaDamped = 0.1;   // Pa s, the damped pair's contact viscosity
+
+// The damped head-on pair of issue 18 and docs/model.md section 5: R = 0.25 um, rho = 4000,
+// E = 1e7, nu = 0.25, eta_eff = 0.1 Pa s, 0.1 m/s, the step chosen by time.safety. `phase` in [0, 1)
 // moves the start gap by that fraction of a step's travel, so the contact starts at a
 // different point within a step.
-Impact damped_head_on(double safety, double phase = 0, double eta = 0.1) {
+Impact damped_head_on(double safety, double phase) {
   Config c = bare();
-  c.contact_viscosity = eta;
+  c.contact_viscosity = kEtaDamped;
   c.dt_fixed = 0;
   c.safety = safety;
   const double v = 0.1;
@@ -124,14 +126,14 @@ Impact damped_head_on(double safety, double phase = 0, double eta = 0.1) {
 // The same impact by brute force: m_eff h'' = -k h^(3/2) - eta sqrt(R_eff h) h' (the Hertz
 // and viscous laws of MODEL.md section 2 in the pair's relative coordinate), RK4 with `n`
 // steps per unit of the undamped contact time scale, the exit interpolated.
-Impact damped_reference(int n, double eta = 0.1) {
+Impact damped_reference(int n) {
   const double v = 0.1, meff = sphere_mass() / 2, Reff = kR / 2;
   const double k = 2.0 / 3.0 * (1e7 / (1 - 0.0625)) * std::sqrt(Reff);
   const double hmax = std::pow(5 * meff * v * v / (4 * k), 0.4);
   const double dt = hmax / v / n;
   auto acc = [&](double h, double hd) {
     const double hp = h > 0 ? h : 0;
-    return (-k * hp * std::sqrt(hp) - eta * std::sqrt(Reff * hp) * hd) / meff;
+    return (-k * hp * std::sqrt(hp) - kEtaDamped * std::sqrt(Reff * hp) * hd) / meff;
   };
   double h = 0, hd = v, t = 0, peak = 0;
   while (true) {
@@ -163,7 +165,7 @@ TEST(Restitution, DampedContactTimeAndRestitutionConvergeAtSecondOrder) {
   ASSERT_GT(e_ref, 0.3);
   ASSERT_LT(e_ref, 0.9);   // a strongly damped impact (e = 0.6003): the damping decides it
   // Each error is the mean over 16 start phases across a step: where a contact starts and
-  // ends within a step scatters e by about 1e-2 at the default step (docs/accuracy.md), which
+  // ends within a step scatters e by about 1e-2 at the default step (docs/model.md section 5), which
   // would otherwise hide the order.
   constexpr int kSteps = 4, kPhases = 16;
   const double safeties[kSteps] = {0.1, 0.05, 0.025, 0.0125};

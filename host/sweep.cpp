@@ -384,6 +384,11 @@ if grep -qsE '"status": "failed"' "$dir/summary.json" ||
   say "failed before, not run again (delete the folder to retry): $dir"
   exit 0
 fi
+# A refused resume (exit 2 with a checkpoint) is refused again: drydem sweep --status calls it failed.
+if [ -f "$dir/checkpoint.bin" ] && grep -qsx 2 "$dir/exit_code"; then
+  say "its checkpoint cannot be resumed (see $dir/sweep-run.log), not run again: remove $dir/checkpoint.bin to start it again"
+  exit 0
+fi
 # drydem run holds an flock on DIR/.lock while it runs.
 running() {
   flock -n -s -E 75 "$dir/.lock" true 2> /dev/null

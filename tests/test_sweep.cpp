@@ -274,6 +274,18 @@ TEST(Sweep, ASlurmTaskRequeuesOnExit5ResumesACheckpointAndSkipsFinishedRuns) {
   EXPECT_NE(o.find("complete, skipped"), std::string::npos) << o;
   EXPECT_EQ(sh_out(task_env(bin, 1, 2) + slurm, &o), 0);
   EXPECT_NE(o.find("failed before, not run again"), std::string::npos) << o;
+  // A checkpoint whose resume was refused (exit 2) is not resumed again, as --status says.
+  fs::remove(out / "friction-0.2" / "summary.json");
+  std::ofstream(out / "friction-0.2" / "checkpoint.bin") << "state";
+  std::ofstream(out / "friction-0.2" / "exit_code") << "2\n";
+  fs::remove(d / "drydem.args");
+  EXPECT_EQ(sh_out(task_env(bin, 1, 2) + slurm, &o), 0);
+  EXPECT_NE(o.find("cannot be resumed"), std::string::npos) << o;
+  EXPECT_FALSE(fs::exists(d / "drydem.args")) << "drydem does not start";
+  EXPECT_TRUE(fs::exists(out / "friction-0.2" / "checkpoint.bin"));
+  fs::remove(out / "friction-0.2" / "checkpoint.bin");
+  fs::remove(out / "friction-0.2" / "exit_code");
+  std::ofstream(out / "friction-0.2" / "summary.json") << nlohmann::json{{"status", "failed"}}.dump(2);
   // A run whose lock another task holds is skipped.
   const int fd = open((out / "friction-0.3" / ".lock").c_str(), O_WRONLY | O_CREAT, 0644);
   ASSERT_EQ(flock(fd, LOCK_EX), 0);

@@ -22,6 +22,7 @@ SIZE = {"filament.lz", "filament.bins", "filament.seed", "box.lx", "box.ly", "ru
         "run.checkpoint_interval", "output.frame_interval", "output.series_interval"}
 bad = []
 for path in ("configs/demo.toml", "configs/validation/quick/base.toml", "configs/validation/standard/base.toml",
+             "configs/validation/paper-section/base.toml",
              "configs/validation/full/base.toml"):
     other = flat(path)
     for k in sorted(set(rec) | set(other)):

@@ -92,6 +92,30 @@ for png in ("f1_f4_height", "f2_dphi", "f3_dtheta", "sensitivity"):
     assert f"figures/{png}.png" in md
 print(f"validation.json: 16 runs, 4 findings, {len(d['sensitivity'])} sensitivity rows, partners {got:.2f}")
 PY
+# The archive: the runs carried to an empty folder (without run.h5) report the same; the sweeps
+# there run nothing; a damaged archive is refused naming the line.
+/usr/bin/python3 "$SRC/scripts/validate" --tier quick --out "$W/quick" --analyse-only --archive "$W/runs.jsonl" \
+  > "$W/archive.log" 2>&1 || fail "--archive: $(tail -3 "$W/archive.log")"
+[ "$(wc -l < "$W/runs.jsonl")" = 16 ] || fail "the archive does not hold the 16 runs"
+/usr/bin/python3 "$SRC/scripts/validate" --tier quick --out "$W/carried" --drydem "$BIN" --restore "$W/runs.jsonl" \
+  > "$W/restore.log" 2>&1 || fail "--restore: $(tail -5 "$W/restore.log")"
+grep -q "16 runs restored" "$W/restore.log" || fail "--restore: $(head -3 "$W/restore.log")"
+grep "ran now" "$W/restore.log" | grep -qv "(0 ran now)" && fail "the restored runs ran again"
+ls "$W"/carried/runs/*/*/run.h5 > /dev/null 2>&1 && fail "a restored run has a run.h5"
+/usr/bin/python3 - "$W" << 'PY' || fail "the restored study differs"
+import json, sys
+w = sys.argv[1]
+a, b = json.load(open(f"{w}/quick/validation.json")), json.load(open(f"{w}/carried/validation.json"))
+for k in ("findings", "sensitivity", "paper_cross_section", "collapse", "groups", "runs", "run_wall_s"):
+    assert a[k] == b[k], (k, str(a[k])[:200], str(b[k])[:200])
+md = open(f"{w}/carried/validation.md").read()
+assert "16 runs from" in md and "runs.jsonl" in md, md[:800]
+print("restored: the same findings, sensitivity and collapse rows")
+PY
+sed '3s/"run": "/"run": "..\/x/' "$W/runs.jsonl" > "$W/bad.jsonl"
+/usr/bin/python3 "$SRC/scripts/validate" --tier quick --out "$W/bad" --restore "$W/bad.jsonl" --analyse-only \
+  > "$W/bad.log" 2>&1 && fail "a damaged archive was accepted"
+grep -q "bad.jsonl line 3 is not a run record" "$W/bad.log" || fail "the damaged archive's message: $(tail -2 "$W/bad.log")"
 /usr/bin/python3 "$SRC/scripts/validate" --tier full --out "$W/full" --drydem "$BIN" > "$W/full.log" 2>&1 \
   || fail "the full tier's scripts: $(tail -3 "$W/full.log")"
 for g in "$SRC"/configs/validation/full/[0-9]*.toml; do
@@ -100,4 +124,4 @@ for g in "$SRC"/configs/validation/full/[0-9]*.toml; do
 done
 [ "$(ls "$W/full/runs/01-composition" | grep -c seed-)" = 126 ] || fail "the full composition grid is not 126 runs"
 ls "$W"/full/runs/*/*/summary.json > /dev/null 2>&1 && fail "the full tier ran something here"
-echo "check_validate: quick tier, contract, resume, rules and full-tier scripts pass"
+echo "check_validate: quick tier, contract, resume, archive, rules and full-tier scripts pass"

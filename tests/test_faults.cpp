@@ -353,20 +353,23 @@ TEST(Output, AFullDiskStopsCleanlyAndTheRunResumesBitwise) {
 
 // Killed at random moments (SIGKILL: no last checkpoint; SIGTERM: one) with checkpoints every
 // 50 ms of wall time: every resume ends bitwise as the uninterrupted run, or is refused with a
-// message (exit 2), never different.
+// message (exit 2), never different. The moments are fractions of how long a whole run takes as
+// a process, measured here; a run that finishes before its signal (a machine whose load changed)
+// shortens the next waits and does not count as one of the 12 kills.
 TEST(Checkpoint, RunsKilledAtRandomMomentsResumeBitwiseOrAreRefused) {
   const fs::path d = scratch("kills");
   std::string cfg = stack_config(1.2e-5);
   cfg.replace(cfg.find("threads = 2\n"), 12, "threads = 2\ncheckpoint_interval = 0.05\n");
   write(d / "c.toml", cfg);
+  const auto t0 = std::chrono::steady_clock::now();
   const Result ref = cli("run " + (d / "c.toml").string() + " --out " + (d / "ref").string());
+  double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(ref.code, 0) << ref.output;
   const auto want = frames_x(d / "ref" / "run.h5");
-  const double wall = nlohmann::json::parse(read(d / "ref" / "summary.json"))["wall_time_s"].get<double>();
   std::mt19937 rng(2026);
   std::uniform_real_distribution<double> when(0.05, 0.9);
   int bitwise = 0, refused = 0, finished_first = 0;
-  for (int k = 0; k < 12; ++k) {
+  for (int k = 0; bitwise + refused < 12 && k < 36; ++k) {
     const fs::path out = d / ("k" + std::to_string(k));
     const int sig = k % 2 ? SIGKILL : SIGTERM;
     const pid_t pid = spawn({"run", (d / "c.toml").string(), "--out", out.string()});
@@ -375,6 +378,7 @@ TEST(Checkpoint, RunsKilledAtRandomMomentsResumeBitwiseOrAreRefused) {
     const int code = wait_code(pid);
     if (code == 0) {
       ++finished_first;
+      wall *= 0.7;
       continue;
     }
     if (!fs::exists(out / "checkpoint.bin")) {   // killed before the first checkpoint: nothing to resume
@@ -398,8 +402,8 @@ TEST(Checkpoint, RunsKilledAtRandomMomentsResumeBitwiseOrAreRefused) {
   }
   std::printf("kills: %d resumed bitwise, %d refused with a message, %d finished before the signal\n", bitwise,
               refused, finished_first);
-  EXPECT_EQ(bitwise + refused + finished_first, 12);
-  EXPECT_GE(bitwise, 4) << "too few kills landed while the run was going (a slow or loaded machine?)";
+  EXPECT_EQ(bitwise + refused, 12) << "12 kills did not land in 36 runs";
+  EXPECT_GE(bitwise, 4) << "too few kills landed after the first checkpoint";
 }
 
 // CSV scenes: ids are integers, columns and cells are checked, a particle below the plate is

@@ -257,6 +257,7 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
 
   std::vector<double> wall, other;
   std::vector<long long> rebuilds;
+  const drydem::StageSeconds stage0 = eng.stage_seconds();
   for (int rep = 0; rep < repeats; ++rep) {
     const long long rb0 = eng.rebuilds();
     const double busy0 = machine_busy_s(), self0 = self_cpu_s();
@@ -285,6 +286,18 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   r["particle_steps_per_s_best"] = double(n) * steps / double(r["wall_s_min"]);
   r["rebuilds"] = rb_total;   // over all timed steps (repeats x steps)
   r["rebuilds_per_repeat"] = rebuilds;
+  {
+    // Where the timed steps' wall time went (every repeat together), per stage of Engine::step.
+    nlohmann::json st;
+    double total = 0;
+    for (double w0 : wall) total += w0;
+    for (int k = 0; k < static_cast<int>(drydem::Stage::Count); ++k) {
+      const double v = eng.stage_seconds()[k] - stage0[k];
+      st[drydem::stage_name(static_cast<drydem::Stage>(k))] = {{"s", v}, {"fraction", total > 0 ? v / total : 0.0}};
+    }
+    r["stages"] = st;
+    r["steps_per_rebuild"] = rb_total > 0 ? double(steps) * repeats / double(rb_total) : 0.0;
+  }
   r["contacts_per_particle"] = n > 0 ? double(eng.last_pair().contacts) / double(n) : 0.0;
   r["max_neighbors"] = eng.max_neighbors();   // slots per particle of the list
   {

@@ -1,6 +1,7 @@
 #include "engine.hpp"
 #include "drydem/constants.hpp"
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cmath>
 #include <limits>
@@ -33,6 +34,17 @@ const char* dt_bound_name(DtBound b) {
     case DtBound::Damping: return "damping";
     case DtBound::Ceiling: return "ceiling";
     case DtBound::Drag: return "drag";
+    default: return "?";
+  }
+}
+
+const char* stage_name(Stage s) {
+  switch (s) {
+    case Stage::Drift: return "drift";
+    case Stage::Rebuild: return "rebuild";
+    case Stage::Pairs: return "pairs";
+    case Stage::Bodies: return "bodies";
+    case Stage::Kick: return "kick";
     default: return "?";
   }
 }
@@ -423,20 +435,38 @@ double Engine::adaptive_dt(DtBound& which) const {
 }
 
 void Engine::step() {
+  // Each stage's wall time goes to stage_s_ (the kernels return when they are done, on the
+  // device too, so a clock read between them times them).
+  using Clock = std::chrono::steady_clock;
+  auto t = Clock::now();
+  auto lap = [&](Stage st) {
+    const auto now = Clock::now();
+    stage_s_[static_cast<int>(st)] += std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
   const StepParams s0 = step_params();
   Real disp2 = kick_drift(feat_, store_.view(), box_, s0);
+  lap(Stage::Drift);
   if (feat_.bodies) {
     body_kick_drift(feat_, bodies_.view(), box_, s0);
     const Real d = place_constituents(feat_, store_.view(), bodies_.view(), box_, s0);
     disp2 = std::isfinite(double(d)) && d <= disp2 ? disp2 : d;
+    lap(Stage::Bodies);
   }
   time_ += dt_;
   // Rebuild when any particle moved more than half the skin. A non-finite displacement
   // skips it: the kick below finds the bad particle and stops the run.
-  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.skin * cfg_.skin)) rebuild();
+  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.skin * cfg_.skin)) {
+    rebuild();
+    lap(Stage::Rebuild);
+  }
   const StepParams s1 = step_params();   // the front at the new time
   pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s1);
-  if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s1);
+  lap(Stage::Pairs);
+  if (feat_.bodies) {
+    rigid_reduce(feat_, store_.view(), bodies_.view(), s1);
+    lap(Stage::Bodies);
+  }
   kick_ = kick(feat_, store_.view(), s1);
   if (feat_.bodies) {
     merge(kick_, body_kick(feat_, bodies_.view(), s1));
@@ -445,6 +475,7 @@ void Engine::step() {
   ++bound_counts_[static_cast<int>(last_bound_)];
   if (kick_.nonfinite > 0) check_finite();
   choose_dt();
+  lap(Stage::Kick);
 }
 
 void Engine::check_finite() {
@@ -569,7 +600,7 @@ void Engine::save(Blob& b) {
     put_array(b, bodies_.member_start);
     put_array(b, bodies_.members);
   }
-  b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_);
+  b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_); b.put(stage_s_);
   b.put(kick_); b.put(pair_); b.put(bound_counts_); b.put(last_bound_);
   b.put(fixed_ratio_); b.put(fixed_ratio_bound_); b.put(fixed_ratio_step_);
 }
@@ -592,7 +623,7 @@ void Engine::load(BlobReader& r) {
     get_array(r, bodies_.member_start, "the body members");
     get_array(r, bodies_.members, "the body members");
   }
-  r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_);
+  r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_); r.get(stage_s_);
   r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
   r.get(fixed_ratio_); r.get(fixed_ratio_bound_); r.get(fixed_ratio_step_);
 }

@@ -39,6 +39,14 @@ class NeighborList {
 enum class DtBound : int { Fixed = 0, Paper, Contact, Damping, Ceiling, Drag, Count };
 const char* dt_bound_name(DtBound b);
 
+// The stages of a step, timed (wall seconds) where step() runs them: the drift of particles,
+// the neighbour rebuilds it triggers (cell sort, reorder, search, history), the pair forces, the
+// rigid bodies (their drift, constituents, force sums and kick) and the kick with the next step's
+// bound.
+enum class Stage : int { Drift = 0, Rebuild, Pairs, Bodies, Kick, Count };
+const char* stage_name(Stage s);
+using StageSeconds = std::array<double, static_cast<int>(Stage::Count)>;
+
 // A host copy of the particle state sorted by id, for output and tests.
 struct Snapshot {
   double time = 0;
@@ -70,6 +78,8 @@ class Engine {
   double dt() const { return dt_; }
   long long steps() const { return steps_; }
   long long rebuilds() const { return rebuilds_; }
+  // Wall seconds per stage over every step() of the run, the parts before a resume included.
+  const StageSeconds& stage_seconds() const { return stage_s_; }
   double front_z() const;
   const KickOut& last_kick() const { return kick_; }
   const PairOut& last_pair() const { return pair_; }
@@ -120,6 +130,7 @@ class Engine {
   double rmin_ = 0, rmax_ = 0, mmin_ = 0, extra_cut_ = 0, front_start_ = 0;
   double time_ = 0, dt_ = 0;
   long long steps_ = 0, rebuilds_ = 0;
+  StageSeconds stage_s_{};
   KickOut kick_;
   PairOut pair_;
   std::array<long long, static_cast<int>(DtBound::Count)> bound_counts_{};

@@ -44,6 +44,24 @@ std::vector<std::pair<std::string, double>> series_row(const Engine& e) {
           {"dt_bound", double(static_cast<int>(e.last_bound()))}};
 }
 
+// Where a run's wall time went: the engine's stages, and the rest of the run loop (frames,
+// series, diagnostics, checkpoints, progress) as "output_and_other", each in seconds and as a
+// fraction of the run's wall time.
+nlohmann::json stage_json(const Engine& e, double wall) {
+  nlohmann::json j, frac;
+  double sum = 0;
+  for (int k = 0; k < static_cast<int>(Stage::Count); ++k) {
+    const double v = e.stage_seconds()[k];
+    j[stage_name(static_cast<Stage>(k))] = v;
+    frac[stage_name(static_cast<Stage>(k))] = wall > 0 ? v / wall : 0.0;
+    sum += v;
+  }
+  j["output_and_other"] = std::max(0.0, wall - sum);
+  frac["output_and_other"] = wall > 0 ? std::max(0.0, wall - sum) / wall : 0.0;
+  j["fraction"] = frac;
+  return j;
+}
+
 // Rewrites `CONFIG.toml` (the first bare argument, not the value of an option before it) as
 // `--config CONFIG.toml`.
 std::vector<std::string> with_config_flag(int argc, char** argv) {
@@ -110,7 +128,9 @@ struct LoopState {
 // v4: a checksum footer (checkpoint.cpp) and the resolved configuration with its hash.
 // v5: the predicted velocity of the damping (kernels/integrate.cpp) changed the trajectory,
 // so a v4 checkpoint cannot continue bitwise.
-constexpr char kMagic[16] = "drydem-ckpt-v5";
+// v6: the engine's wall seconds per stage (Engine::stage_seconds), so that summary.json's
+// breakdown covers the whole of a resumed run.
+constexpr char kMagic[16] = "drydem-ckpt-v6";
 constexpr std::size_t kMagicStem = 12;   // "drydem-ckpt-": the rest is the format version
 
 // The keys --resume may change; every other key must be as the checkpoint saved it.
@@ -490,6 +510,8 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   s["checkpoints_written"] = checkpoints;
   s["resumed"] = resume;
   s["neighbor_rebuilds"] = E.rebuilds();
+  s["steps_per_rebuild"] = E.rebuilds() > 0 ? nlohmann::json(double(E.steps()) / double(E.rebuilds())) : nlohmann::json(nullptr);
+  s["stage_seconds"] = stage_json(E, wall);
   s["max_neighbors"] = E.max_neighbors();
   nlohmann::json bounds;
   for (int b = 0; b < static_cast<int>(DtBound::Count); ++b)
@@ -531,6 +553,20 @@ int simulate(const Config& cfg, const std::string& resolved, const std::string& 
   }
   log->info("{}: {} steps, t = {:.4g} s, {:.1f} s wall, {:.3g} particle-steps/s; results in {}", status,
             E.steps(), E.time(), wall, s["particle_steps_per_s"].get<double>(), out_dir);
+  {
+    std::string parts;
+    double rest = wall;
+    for (int k = 0; k < static_cast<int>(Stage::Count); ++k) {
+      const double v = E.stage_seconds()[k];
+      rest -= v;
+      if (k == static_cast<int>(Stage::Bodies) && E.body_count() == 0) continue;
+      parts += fmt::format("{}{} {:.0f} %", parts.empty() ? "" : ", ", stage_name(static_cast<Stage>(k)),
+                           wall > 0 ? 100 * v / wall : 0.0);
+    }
+    parts += fmt::format(", output and other {:.0f} %", wall > 0 ? 100 * std::max(0.0, rest) / wall : 0.0);
+    log->info("wall time by stage: {}; a neighbour rebuild every {:.1f} steps", parts,
+              E.rebuilds() > 0 ? double(E.steps()) / double(E.rebuilds()) : 0.0);
+  }
   return code;
 }
 

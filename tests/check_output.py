@@ -65,6 +65,21 @@ for key in ["drydem_version", "backend", "precision", "threads", "status", "part
 check(s["status"] == "completed", "status " + str(s.get("status")))
 check(s["particles"] == 48, "particles %s" % s.get("particles"))
 check(sum(s["dt_bound_steps"].values()) == s["steps"], "dt bound counts do not add up to the steps")
+# Where the wall time went: the engine's stages and the rest add up to the run's wall time.
+st = s.get("stage_seconds", {})
+stages = ["drift", "rebuild", "pairs", "bodies", "kick", "output_and_other"]
+check(sorted(k for k in st if k != "fraction") == sorted(stages), "stage_seconds keys %s" % sorted(st))
+if sorted(k for k in st if k != "fraction") == sorted(stages):
+    check(all(st[k] >= 0 for k in stages), "a negative stage time")
+    check(abs(sum(st[k] for k in stages) - s["wall_time_s"]) <= 1e-9 * s["wall_time_s"] + 1e-12,
+          "the stages (%g s) do not add up to wall_time_s (%g s)" % (sum(st[k] for k in stages), s["wall_time_s"]))
+    check(abs(sum(st["fraction"].values()) - 1) < 1e-9, "the stage fractions do not add up to 1")
+    check(st["pairs"] > 0 and st["drift"] > 0 and st["kick"] > 0, "an engine stage took no time: %s" % st)
+    check(st["bodies"] == 0, "bodies timed in a scene without bodies")
+    check((st["rebuild"] > 0) == (s["neighbor_rebuilds"] > 1), "rebuild time %g with %d rebuilds (one at the start)"
+          % (st["rebuild"], s["neighbor_rebuilds"]))
+check(abs(s.get("steps_per_rebuild", 0) * s["neighbor_rebuilds"] - s["steps"]) < 1e-6 * s["steps"],
+      "steps_per_rebuild is not steps / neighbor_rebuilds")
 
 with h5py.File(os.path.join(out, "run.h5"), "r") as h:
     check(h.attrs.get("complete") == 1.0, "root attribute complete != 1")

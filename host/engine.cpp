@@ -128,8 +128,14 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
       reach = std::max(reach, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]));
       rc = std::max(rc, sh.radius[k]);
     }
-    if (cfg.periodic && 2 * reach + 2 * rc + cfg.skin > std::min(cfg.lx, cfg.ly))
-      throw ConfigError("box.lx/box.ly: a body of shape " + sh.name + " spans more than the periodic box");
+    if (cfg.periodic && 2 * reach + 2 * rc + cfg.skin > std::min(cfg.lx, cfg.ly)) {
+      char msg[400];
+      std::snprintf(msg, sizeof msg,
+                    "box.lx/box.ly: a body of shape %s with its neighbour skin spans more than the periodic box "
+                    "(its extent %.4g m + neighbor.skin %.4g m > the smaller side %.4g m)",
+                    sh.name.c_str(), 2 * reach + 2 * rc, cfg.skin, std::min(cfg.lx, cfg.ly));
+      throw ConfigError(msg);
+    }
   }
   for (const auto& sh : sc.shapes)
     for (std::size_t k = 0; k < sh.size(); ++k) {

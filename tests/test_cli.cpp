@@ -194,6 +194,24 @@ TEST(Cli, NonFiniteStateStopsWithExit3NamingParticleAndStep) {
   H5Fclose(f);
 }
 
+// A platelet (6 um across) must fit the periodic box with the neighbour skin, or it would meet
+// its own image: refused with exit 2, the extent, the skin and the side in the message.
+TEST(Cli, ABodyWiderThanThePeriodicBoxIsRefusedNamingTheSkin) {
+  const fs::path d = scratch("widebody");
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "b.csv", "x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n9e-6,9e-6,5e-6,1,0,0,0,0,0,0,0,0,0\n");
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\nbodies_file = \"" + (d / "b.csv").string() +
+                          "\"\n[box]\nlx = 18e-6\nly = 18e-6\n[run]\nmax_steps = 2\nmax_time = 1\nprogress = false\n");
+  const Result ok = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "ok").string());
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string() +
+                           " --neighbor.skin 1.3e-5");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("spans more than the periodic box"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("neighbor.skin 1.3e-05 m > the smaller side 1.8e-05 m"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(d / "out" / "run.h5"));
+}
+
 TEST(Cli, PlateletsFromABodiesFileRunAndAppearInTheFrames) {
   const fs::path d = scratch("bodies");
   write(d / "s.csv", kTwoSpheres);

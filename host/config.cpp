@@ -1,4 +1,4 @@
-#include "config.hpp"
+#include "config_cli.hpp"
 #include "drydem/constants.hpp"
 #include "start_config.hpp"
 #include "suggest.hpp"

@@ -1,10 +1,10 @@
 // drydem host: the run configuration. Every field is a TOML key `section.key` and the
-// command-line option `--section.key`; docs/config.md lists them with units.
+// command-line option `--section.key`; docs/config.md lists them with units. How the keys are
+// read (CLI11 and toml++) is config_cli.hpp's: the engine and the kernels' tests see only this.
 #pragma once
 #include <stdexcept>
 #include <string>
 #include <vector>
-#include <CLI/CLI.hpp>
 #include "drydem/params.hpp"
 
 namespace drydem {
@@ -101,28 +101,11 @@ struct Config {
   int compression = 4;               // gzip level of run.h5's datasets (with shuffle), 0: none
 };
 
-// Registers every key on app (used by `run` and `info --scene`).
-void add_config_options(CLI::App& app, Config& cfg);
 // Cross-key checks after parsing; throws ConfigError.
 void validate(const Config& cfg);
 // Physics parameters and feature switches derived from the configuration.
 ContactParams contact_params(const Config& cfg);
 Features features(const Config& cfg);
-// The TOML text of every key with its value (saved with each run).
-std::string resolved_toml(const CLI::App& app);
-
-// TOML 1.0 (toml++) read strictly into CLI11's options: [section] key = v becomes the option
-// --section.key, a value of the wrong type, a key given twice, an array of tables or invalid
-// TOML is an error naming the line and the column (CLI::ParseError).
-class FlatToml : public CLI::ConfigTOML {
- public:
-  explicit FlatToml(const CLI::App* app = nullptr) : app_(app) {}
-  std::vector<CLI::ConfigItem> from_config(std::istream& input) const override;
-
- private:
-  const CLI::App* app_;
-};
-
 // The shortest decimal text that reads back as v (std::to_chars).
 std::string number_text(double v);
 

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include "commands.hpp"
-#include "config.hpp"
+#include "config_cli.hpp"
 #include "drydem/types.hpp"
 
 namespace drydem {

@@ -19,7 +19,7 @@
 #include <unordered_map>
 #include <CLI/CLI.hpp>
 #include "commands.hpp"
-#include "config.hpp"
+#include "config_cli.hpp"
 #include "output.hpp"
 
 namespace fs = std::filesystem;

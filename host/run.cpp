@@ -13,7 +13,7 @@
 #include <spdlog/spdlog.h>
 #include "checkpoint.hpp"
 #include "commands.hpp"
-#include "config.hpp"
+#include "config_cli.hpp"
 #include "drydem/constants.hpp"
 #include "diagnostics.hpp"
 #include "shapes.hpp"

@@ -37,7 +37,7 @@
 #include <sstream>
 #include <thread>
 #include "commands.hpp"
-#include "config.hpp"
+#include "config_cli.hpp"
 #include "output.hpp"
 #include <toml++/toml.h>
 

@@ -207,367 +207,450 @@ std::string checkpoint_bytes(Engine& E, const DryingDiagnostics& diag, const Run
   return b.bytes();
 }
 
-int simulate(const Config& cfg, const std::string& resolved, const std::string& out_dir, bool resume) {
-  if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
-  // From the start: a signal while the scene is built stops the run at its first step, with
-  // a checkpoint.
-  g_signal = 0;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  const std::string ckpt_path = out_dir + "/checkpoint.bin";
-  std::unique_ptr<Engine> eng;
-  std::unique_ptr<BlobReader> ck;
-  try {
-    validate(cfg);
-    if (resume) {
-      ck = std::make_unique<BlobReader>(read_checkpoint_file(ckpt_path));
-      char magic[sizeof kMagic];
-      for (char& c : magic) ck->get(c);
-      if (std::memcmp(magic, kMagic, kMagicStem) != 0) throw CheckpointError("the file type (not a drydem checkpoint)");
-      if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
-        magic[sizeof magic - 1] = '\0';
-        throw CheckpointError(std::string("it was written by another version of drydem (format ") +
-                              (magic + kMagicStem) + "; this build reads " + (kMagic + kMagicStem) +
-                              "); rerun without --resume, or resume with the drydem that wrote it");
+// One `drydem run`, in the order it happens: open (the engine, from the scene or a checkpoint,
+// then the folder and the log), the loop with its timed events, the end of the loop (how the
+// run ended), the summary. Each step returns -1 to go on, or the exit code.
+class RunSession {
+ public:
+  RunSession(const Config& cfg, const std::string& resolved, const std::string& out_dir, bool resume)
+      : cfg_(cfg), resolved_(resolved), out_dir_(out_dir), resume_(resume), ckpt_path_(out_dir + "/checkpoint.bin") {}
+
+  int run() {
+    if (cfg_.threads > 0) omp_set_num_threads(cfg_.threads);
+    // From the start: a signal while the scene is built stops the run at its first step, with
+    // a checkpoint.
+    g_signal = 0;
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    int code = open_engine();
+    if (code < 0) code = open_folder();
+    if (code >= 0) return code;
+    prepare_loop();
+    try {
+      first_output();
+      loop();
+      end_loop();
+    } catch (const NonFiniteError& e) {
+      if (tty_) std::fprintf(stderr, "\n");
+      // The frames written so far are the good ones; the bad state goes to /failure for
+      // diagnosis, outside /frames.
+      try { out_->failure_state(E().snapshot(), e.step, e.particle); } catch (...) {}
+      status_ = "failed";
+      message_ = e.what();
+      code_ = kExitNonFinite;
+      log_->error("stopped: {}", e.what());
+    } catch (const OutputError& e) {
+      if (tty_) std::fprintf(stderr, "\n");
+      log_->error("stopped: {}", e.what());
+      // The frames so far stay in run.h5.partial; a checkpoint of this state (if it fits) lets
+      // the run go on once there is room: the frame that failed is written again.
+      try {
+        checkpoint();
+        log_->error("the state is in {}: free space, then `drydem run --resume {}` goes on", ckpt_path_, out_dir_);
+      } catch (const std::exception& c) {
+        log_->error("{}", c.what());
       }
-      ck->expect(std::string(DRYDEM_BACKEND_NAME), "the backend");
-      ck->expect(static_cast<int>(sizeof(Real)), "the precision");
+      log_->flush();
+      return kExitIo;
     }
-    const Scene scene = make_scene(cfg);
-    eng = std::make_unique<Engine>(cfg, scene);
-  } catch (const ConfigError& e) {
-    std::fprintf(stderr, "drydem run: error: %s\n", e.what());
-    return kExitConfig;
-  } catch (const CheckpointError& e) {
-    std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path.c_str(), e.what());
-    return kExitConfig;
-  } catch (const NonFiniteError& e) {
-    std::fprintf(stderr, "drydem run: error: the start state: %s\n", e.what());
-    return kExitConfig;
-  } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "drydem run: error: out of memory setting up the scene (neighbor.max_neighbors, scene size)\n");
-    return kExitIo;
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
+    return write_summary();
   }
-  Engine& E = *eng;
-  const long long n = E.size();
-  // Platelet volume for phi: the solid disc of the configured shape.
-  double vpl = 0;
-  if (E.body_count() > 0)
-    vpl = (cfg.shape_file.empty() ? make_platelet(cfg.aspect_ratio, cfg.layers, cfg.platelet_radius, cfg.density)
-                                  : read_shape_csv(cfg.shape_file, cfg.density))
-              .mass / cfg.density;
-  DryingDiagnostics diag(E, cfg.bins, vpl);
-  LoopState ls;
-  // Declared before the output, so released after it: the file is closed under the lock.
-  std::unique_ptr<FolderLock> lock;
-  std::unique_ptr<RunOutput> out;
-  std::shared_ptr<spdlog::logger> log;
-  try {
-    if (resume) {
-      int threads = 0;
-      std::string saved;
-      std::uint64_t saved_hash = 0;
-      int ended = 0;
-      ck->get(threads);
-      ck->get(saved);
-      ck->get(saved_hash);
-      ck->get(ended);
-      check_same_model(saved, saved_hash, resolved, out_dir);
-      E.load(*ck);
-      diag.load(*ck);
-      // A run whose loop had reached run.max_time (killed while finishing) just finishes; a
-      // --run.max_time given now that is not after the checkpoint would stop at once: refused.
-      const bool same_max_time = resolved_values(saved)["run.max_time"] == resolved_values(resolved)["run.max_time"];
-      if (!ended && !same_max_time && !(cfg.max_time > E.time())) {
-        char m[320];
-        std::snprintf(m, sizeof m, "run.max_time = %.9g s is not after the checkpoint's time %.9g s, so the run would "
-                      "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg.max_time, E.time());
-        throw CheckpointError(m);
+
+ private:
+  Engine& E() { return *eng_; }
+
+  // The engine: the configuration checked, the checkpoint's header read (on --resume), the
+  // scene built.
+  int open_engine() {
+    try {
+      validate(cfg_);
+      if (resume_) {
+        ck_ = std::make_unique<BlobReader>(read_checkpoint_file(ckpt_path_));
+        char magic[sizeof kMagic];
+        for (char& c : magic) ck_->get(c);
+        if (std::memcmp(magic, kMagic, kMagicStem) != 0) throw CheckpointError("the file type (not a drydem checkpoint)");
+        if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
+          magic[sizeof magic - 1] = '\0';
+          throw CheckpointError(std::string("it was written by another version of drydem (format ") +
+                                (magic + kMagicStem) + "; this build reads " + (kMagic + kMagicStem) +
+                                "); rerun without --resume, or resume with the drydem that wrote it");
+        }
+        ck_->expect(std::string(DRYDEM_BACKEND_NAME), "the backend");
+        ck_->expect(static_cast<int>(sizeof(Real)), "the precision");
       }
-      // Nothing in the folder changes before this: another drydem there is refused untouched.
-      lock = std::make_unique<FolderLock>(out_dir);
-      out = std::make_unique<RunOutput>(out_dir, *ck);
-      out->set_meta(cfg, resolved);
-      write_atomic(out_dir + "/config.toml", resolved);   // the resumable keys as they are now
-      ck->get(ls);
-      if (!ck->done()) throw CheckpointError("checkpoint: trailing bytes");
-      if (threads != omp_get_max_threads())
-        std::fprintf(stderr, "drydem run: warning: the checkpoint ran with %d threads, this run has %d: it goes on, "
-                             "but not bitwise as the uninterrupted run would\n", threads, omp_get_max_threads());
-    } else {
-      lock = std::make_unique<FolderLock>(out_dir);
-      if (std::filesystem::exists(ckpt_path) && !cfg.overwrite) {
-        std::fprintf(stderr, "drydem run: error: %s holds an interrupted run (checkpoint.bin): go on with "
-                             "`drydem run --resume %s`, or start afresh there with --overwrite (which deletes it)\n",
-                     out_dir.c_str(), out_dir.c_str());
-        return kExitConfig;
-      }
-      out = std::make_unique<RunOutput>(out_dir);
-      out->set_meta(cfg, resolved);
-      write_atomic(out_dir + "/config.toml", resolved);
-      std::error_code ec;
-      std::filesystem::remove(ckpt_path, ec);   // the interrupted run's, with --overwrite
+      const Scene scene = make_scene(cfg_);
+      eng_ = std::make_unique<Engine>(cfg_, scene);
+    } catch (const ConfigError& e) {
+      std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+      return kExitConfig;
+    } catch (const CheckpointError& e) {
+      std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path_.c_str(), e.what());
+      return kExitConfig;
+    } catch (const NonFiniteError& e) {
+      std::fprintf(stderr, "drydem run: error: the start state: %s\n", e.what());
+      return kExitConfig;
+    } catch (const std::bad_alloc&) {
+      std::fprintf(stderr, "drydem run: error: out of memory setting up the scene (neighbor.max_neighbors, scene size)\n");
+      return kExitIo;
     }
-    auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out_dir + "/run.log", !resume);
-    auto err_sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
-    if (cfg.quiet) err_sink->set_level(spdlog::level::warn);   // run.log still gets every line
-    log = std::make_shared<spdlog::logger>("drydem", spdlog::sinks_init_list{err_sink, file_sink});
-    log->set_pattern("[%Y-%m-%d %H:%M:%S] %v");
-    log->flush_on(spdlog::level::info);   // every line on disk at once: a crash or a full disk keeps the log
-  } catch (const CheckpointError& e) {
-    std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path.c_str(), e.what());
-    return kExitConfig;
-  } catch (const DamagedOutput& e) {
-    std::fprintf(stderr, "drydem run: error: cannot resume %s: %s (start again with --overwrite)\n", out_dir.c_str(),
-                 e.what());
-    return kExitConfig;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "drydem run: error: %s\n", e.what());
-    return kExitIo;
+    // Platelet volume for phi: the solid disc of the configured shape.
+    double vpl = 0;
+    if (E().body_count() > 0)
+      vpl = (cfg_.shape_file.empty() ? make_platelet(cfg_.aspect_ratio, cfg_.layers, cfg_.platelet_radius, cfg_.density)
+                                     : read_shape_csv(cfg_.shape_file, cfg_.density))
+                .mass / cfg_.density;
+    diag_ = std::make_unique<DryingDiagnostics>(E(), cfg_.bins, vpl);
+    return -1;
   }
-  // Room for one more checkpoint (half as large again as one now) beside every frame, so that
-  // a filling disk stops the run with a checkpoint it can be resumed from.
-  out->set_reserve(checkpoint_bytes(E, diag, *out, ls, resolved).size() * 3 / 2 + (1u << 20));
-  ls.threads = omp_get_max_threads();
-  auto row = [&] {
-    auto r = series_row(E);
-    for (auto& kv : diag.sample(E)) r.push_back(kv);
+
+  // The folder: locked, its output opened (a fresh run.h5.partial, or the resumed one with the
+  // checkpoint's state loaded), config.toml written, the log.
+  int open_folder() {
+    try {
+      if (resume_) {
+        resume_state();
+      } else {
+        lock_ = std::make_unique<FolderLock>(out_dir_);
+        if (std::filesystem::exists(ckpt_path_) && !cfg_.overwrite) {
+          std::fprintf(stderr, "drydem run: error: %s holds an interrupted run (checkpoint.bin): go on with "
+                               "`drydem run --resume %s`, or start afresh there with --overwrite (which deletes it)\n",
+                       out_dir_.c_str(), out_dir_.c_str());
+          return kExitConfig;
+        }
+        out_ = std::make_unique<RunOutput>(out_dir_);
+        out_->set_meta(cfg_, resolved_);
+        write_atomic(out_dir_ + "/config.toml", resolved_);
+        std::error_code ec;
+        std::filesystem::remove(ckpt_path_, ec);   // the interrupted run's, with --overwrite
+      }
+      auto file_sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(out_dir_ + "/run.log", !resume_);
+      auto err_sink = std::make_shared<spdlog::sinks::stderr_sink_mt>();
+      if (cfg_.quiet) err_sink->set_level(spdlog::level::warn);   // run.log still gets every line
+      log_ = std::make_shared<spdlog::logger>("drydem", spdlog::sinks_init_list{err_sink, file_sink});
+      log_->set_pattern("[%Y-%m-%d %H:%M:%S] %v");
+      log_->flush_on(spdlog::level::info);   // every line on disk at once: a crash or a full disk keeps the log
+    } catch (const CheckpointError& e) {
+      std::fprintf(stderr, "drydem run: error: cannot resume from '%s': %s\n", ckpt_path_.c_str(), e.what());
+      return kExitConfig;
+    } catch (const DamagedOutput& e) {
+      std::fprintf(stderr, "drydem run: error: cannot resume %s: %s (start again with --overwrite)\n", out_dir_.c_str(),
+                   e.what());
+      return kExitConfig;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "drydem run: error: %s\n", e.what());
+      return kExitIo;
+    }
+    return -1;
+  }
+
+  // --resume: the rest of the checkpoint (the model it ran, the engine, the diagnostics, the
+  // output's state, the loop's), checked against this configuration; throws CheckpointError.
+  void resume_state() {
+    int threads = 0;
+    std::string saved;
+    std::uint64_t saved_hash = 0;
+    int ended = 0;
+    ck_->get(threads);
+    ck_->get(saved);
+    ck_->get(saved_hash);
+    ck_->get(ended);
+    check_same_model(saved, saved_hash, resolved_, out_dir_);
+    E().load(*ck_);
+    diag_->load(*ck_);
+    // A run whose loop had reached run.max_time (killed while finishing) just finishes; a
+    // --run.max_time given now that is not after the checkpoint would stop at once: refused.
+    const bool same_max_time = resolved_values(saved)["run.max_time"] == resolved_values(resolved_)["run.max_time"];
+    if (!ended && !same_max_time && !(cfg_.max_time > E().time())) {
+      char m[320];
+      std::snprintf(m, sizeof m, "run.max_time = %.9g s is not after the checkpoint's time %.9g s, so the run would "
+                    "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg_.max_time, E().time());
+      throw CheckpointError(m);
+    }
+    // Nothing in the folder changes before this: another drydem there is refused untouched.
+    lock_ = std::make_unique<FolderLock>(out_dir_);
+    out_ = std::make_unique<RunOutput>(out_dir_, *ck_);
+    out_->set_meta(cfg_, resolved_);
+    write_atomic(out_dir_ + "/config.toml", resolved_);   // the resumable keys as they are now
+    ck_->get(ls_);
+    if (!ck_->done()) throw CheckpointError("checkpoint: trailing bytes");
+    if (threads != omp_get_max_threads())
+      std::fprintf(stderr, "drydem run: warning: the checkpoint ran with %d threads, this run has %d: it goes on, "
+                           "but not bitwise as the uninterrupted run would\n", threads, omp_get_max_threads());
+  }
+
+  void prepare_loop() {
+    // Room for one more checkpoint (half as large again as one now) beside every frame, so that
+    // a filling disk stops the run with a checkpoint it can be resumed from.
+    out_->set_reserve(checkpoint_bytes(E(), *diag_, *out_, ls_, resolved_).size() * 3 / 2 + (1u << 20));
+    ls_.threads = omp_get_max_threads();
+    const long long n = E().size();
+    if (resume_)
+      log_->info("drydem {}: resuming {} at t = {:.6g} s, step {} ({} particles, {} threads)", DRYDEM_VERSION, out_dir_,
+                 E().time(), E().steps(), n, omp_get_max_threads());
+    else
+      log_->info("drydem {} ({} backend, {} precision): {} particles, {} threads, features: friction={} rolling={} bridges={} wall={} gravity={} drag={}",
+                 DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
+                 omp_get_max_threads(), E().features().friction, E().features().rolling, E().features().bridges,
+                 E().features().wall, E().features().gravity, E().features().drag);
+    tty_ = cfg_.progress && isatty(2);
+    t0_ = last_progress_ = last_log_ = last_ckpt_ = Clock::now();
+    steps0_ = E().steps();
+    time0_ = E().time();
+    fixed_warned_ = resume_ && E().fixed_dt_ratio() > 1;   // a resumed run was warned before its checkpoint
+  }
+
+  std::vector<std::pair<std::string, double>> row() {
+    auto r = series_row(E());
+    for (auto& kv : diag_->sample(E())) r.push_back(kv);
     return r;
-  };
-  if (resume)
-    log->info("drydem {}: resuming {} at t = {:.6g} s, step {} ({} particles, {} threads)", DRYDEM_VERSION, out_dir,
-              E.time(), E.steps(), n, omp_get_max_threads());
-  else
-    log->info("drydem {} ({} backend, {} precision): {} particles, {} threads, features: friction={} rolling={} bridges={} wall={} gravity={} drag={}",
-              DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
-              omp_get_max_threads(), E.features().friction, E.features().rolling, E.features().bridges,
-              E.features().wall, E.features().gravity, E.features().drag);
-  const bool tty = cfg.progress && isatty(2);
-  const auto t0 = Clock::now();
-  auto last_progress = t0, last_log = t0, last_ckpt = t0;
-  const long long steps0 = E.steps();
-  const double time0 = E.time();
-  std::string status = "completed", message;
-  int code = kExitOk;
-  bool converged = false, interrupted = false;
-  bool fixed_warned = resume && E.fixed_dt_ratio() > 1;   // a resumed run was warned before its checkpoint
-  long long checkpoints = 0;
-  auto write_frame = [&] {
-    out->frame(E.snapshot());
-    ls.last_frame = E.time();
-  };
-  auto checkpoint = [&] {
-    ls.wall_before += std::chrono::duration<double>(Clock::now() - last_ckpt).count();
-    last_ckpt = Clock::now();
-    const std::string bytes = checkpoint_bytes(E, diag, *out, ls, resolved);
-    write_checkpoint_file(ckpt_path, bytes);
-    out->set_reserve(bytes.size() * 3 / 2 + (1u << 20));   // the next one, with room to grow
-    ++checkpoints;
-  };
+  }
+  void write_frame() {
+    out_->frame(E().snapshot());
+    ls_.last_frame = E().time();
+  }
+  void checkpoint() {
+    ls_.wall_before += std::chrono::duration<double>(Clock::now() - last_ckpt_).count();
+    last_ckpt_ = Clock::now();
+    const std::string bytes = checkpoint_bytes(E(), *diag_, *out_, ls_, resolved_);
+    write_checkpoint_file(ckpt_path_, bytes);
+    out_->set_reserve(bytes.size() * 3 / 2 + (1u << 20));   // the next one, with room to grow
+    ++checkpoints_;
+  }
+
   // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
   // bound where the run stops on convergence).
-  auto progress_text = [&](double wall) {
-    const double frac = E.time() / cfg.max_time;
-    const double rate = (E.steps() - steps0) / std::max(wall, 1e-9);
-    const double sim_rate = (E.time() - time0) / std::max(wall, 1e-9);
-    const double left = sim_rate > 0 ? (cfg.max_time - E.time()) / sim_rate : 0;
+  std::string progress_text(double wall) {
+    const double frac = E().time() / cfg_.max_time;
+    const double rate = (E().steps() - steps0_) / std::max(wall, 1e-9);
+    const double sim_rate = (E().time() - time0_) / std::max(wall, 1e-9);
+    const double left = sim_rate > 0 ? (cfg_.max_time - E().time()) / sim_rate : 0;
     char b[320];
     std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s left",
-                  E.time(), cfg.max_time, 100 * frac,
-                  cfg.drying ? fmt::format("{:.4g} m", E.front_z()).c_str() : "off", E.steps(), rate, rate * n,
-                  left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
+                  E().time(), cfg_.max_time, 100 * frac,
+                  cfg_.drying ? fmt::format("{:.4g} m", E().front_z()).c_str() : "off", E().steps(), rate,
+                  rate * double(E().size()), left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
     return std::string(b);
-  };
-  try {
-    // A run stopped by a failed frame write (a full disk) checkpointed the state after the step
-    // whose frame was due: its resume writes that frame first, as the uninterrupted run did.
-    if (!resume || out->frames() == 0) {
-      ls.next_frame = cfg.frame_interval > 0 ? 0.0 : -1.0;
+  }
+
+  // The first frame and sample; a run stopped by a failed frame write (a full disk)
+  // checkpointed the state after the step whose frame was due: its resume writes that frame
+  // first, as the uninterrupted run did.
+  void first_output() {
+    if (!resume_ || out_->frames() == 0) {
+      ls_.next_frame = cfg_.frame_interval > 0 ? 0.0 : -1.0;
       write_frame();
-      if (ls.next_frame >= 0) ls.next_frame += cfg.frame_interval;
-      out->sample(row());
-      ls.last_sample = E.time();
-      ls.next_sample = cfg.series_interval;
-    } else if (ls.next_frame >= 0 && E.time() >= ls.next_frame && E.time() > ls.last_frame) {
+      if (ls_.next_frame >= 0) ls_.next_frame += cfg_.frame_interval;
+      out_->sample(row());
+      ls_.last_sample = E().time();
+      ls_.next_sample = cfg_.series_interval;
+    } else if (ls_.next_frame >= 0 && E().time() >= ls_.next_frame && E().time() > ls_.last_frame) {
       write_frame();
-      ls.next_frame += cfg.frame_interval * std::floor((E.time() - ls.next_frame) / cfg.frame_interval + 1);
+      ls_.next_frame += cfg_.frame_interval * std::floor((E().time() - ls_.next_frame) / cfg_.frame_interval + 1);
     }
-    while (ls.end == 0 && E.time() < cfg.max_time && (cfg.max_steps == 0 || E.steps() < cfg.max_steps)) {
+  }
+
+  void loop() {
+    while (ls_.end == 0 && E().time() < cfg_.max_time && (cfg_.max_steps == 0 || E().steps() < cfg_.max_steps)) {
       if (g_signal) {
-        interrupted = true;
+        interrupted_ = true;
         break;
       }
-      E.step();
-      if (!fixed_warned && E.fixed_dt_ratio() > 1) {
-        fixed_warned = true;
-        log->warn("warning: time.dt = {:.4g} s is {:.3g} times the adaptive step at step {} (set by the {} bound, "
-                  "time.safety = {:g}): coarser than the step docs/accuracy.md recommends{}",
-                  cfg.dt_fixed, E.fixed_dt_ratio(), E.fixed_dt_ratio_step(), dt_bound_name(E.fixed_dt_ratio_bound()),
-                  cfg.safety,
-                  E.fixed_dt_ratio_bound() == DtBound::Contact && E.fixed_dt_ratio() * cfg.safety > 1 / kPi
-                      ? ", and above a contact period / pi, where explicit integration of a contact is unstable"
-                      : "");
+      E().step();
+      warn_fixed_dt();
+      if (stopped_moving()) {
+        converged_ = true;
+        break;
       }
-      if (cfg.stop_speed > 0) {
-        // MODEL.md section 5: motion has stopped, after the front reached the plate.
-        const bool front_done = !cfg.drying || E.front_z() <= 0;
-        if (front_done && E.last_kick().v_max < cfg.stop_speed) {
-          if (ls.quiet_since < 0) ls.quiet_since = E.time();
-          if (E.time() - ls.quiet_since >= cfg.stop_hold) {
-            converged = true;
-            break;
-          }
-        } else {
-          ls.quiet_since = -1;
-        }
-      }
-      const bool series_due = cfg.series_interval > 0 ? E.time() >= ls.next_sample : E.steps() % 100 == 0;
-      if (series_due) {
-        out->sample(row());
-        ls.last_sample = E.time();
-        if (cfg.series_interval > 0)
-          ls.next_sample += cfg.series_interval * std::floor((E.time() - ls.next_sample) / cfg.series_interval + 1);
-      }
-      if (ls.next_frame >= 0 && E.time() >= ls.next_frame) {
-        write_frame();
-        ls.next_frame += cfg.frame_interval * std::floor((E.time() - ls.next_frame) / cfg.frame_interval + 1);
-      }
-      const auto now = Clock::now();
-      if (cfg.checkpoint_interval > 0 && now - last_ckpt > std::chrono::duration<double>(cfg.checkpoint_interval))
-        checkpoint();
-      if (tty && now - last_progress > std::chrono::milliseconds(500)) {
-        std::fprintf(stderr, "\rdrydem: %s   ", progress_text(std::chrono::duration<double>(now - t0).count()).c_str());
-        last_progress = now;
-      }
-      if (now - last_log > std::chrono::seconds(10)) {
-        log->sinks()[1]->log(spdlog::details::log_msg(
-            "drydem", spdlog::level::info,
-            "progress: " + progress_text(std::chrono::duration<double>(now - t0).count())));
-        last_log = now;
-      }
+      timed_events();
     }
-    if (tty) std::fprintf(stderr, "\n");
-    if (interrupted) {
+    if (tty_) std::fprintf(stderr, "\n");
+  }
+
+  void warn_fixed_dt() {
+    if (fixed_warned_ || !(E().fixed_dt_ratio() > 1)) return;
+    fixed_warned_ = true;
+    log_->warn("warning: time.dt = {:.4g} s is {:.3g} times the adaptive step at step {} (set by the {} bound, "
+               "time.safety = {:g}): coarser than the step docs/accuracy.md recommends{}",
+               cfg_.dt_fixed, E().fixed_dt_ratio(), E().fixed_dt_ratio_step(), dt_bound_name(E().fixed_dt_ratio_bound()),
+               cfg_.safety,
+               E().fixed_dt_ratio_bound() == DtBound::Contact && E().fixed_dt_ratio() * cfg_.safety > 1 / kPi
+                   ? ", and above a contact period / pi, where explicit integration of a contact is unstable"
+                   : "");
+  }
+
+  // MODEL.md section 5: motion has stopped (run.stop_speed held for run.stop_hold), after the
+  // front reached the plate.
+  bool stopped_moving() {
+    if (!(cfg_.stop_speed > 0)) return false;
+    const bool front_done = !cfg_.drying || E().front_z() <= 0;
+    if (front_done && E().last_kick().v_max < cfg_.stop_speed) {
+      if (ls_.quiet_since < 0) ls_.quiet_since = E().time();
+      return E().time() - ls_.quiet_since >= cfg_.stop_hold;
+    }
+    ls_.quiet_since = -1;
+    return false;
+  }
+
+  // After a step: the series sample and the frame when due (simulated time), the checkpoint
+  // and the progress lines when due (wall time).
+  void timed_events() {
+    const bool series_due = cfg_.series_interval > 0 ? E().time() >= ls_.next_sample : E().steps() % 100 == 0;
+    if (series_due) {
+      out_->sample(row());
+      ls_.last_sample = E().time();
+      if (cfg_.series_interval > 0)
+        ls_.next_sample += cfg_.series_interval * std::floor((E().time() - ls_.next_sample) / cfg_.series_interval + 1);
+    }
+    if (ls_.next_frame >= 0 && E().time() >= ls_.next_frame) {
+      write_frame();
+      ls_.next_frame += cfg_.frame_interval * std::floor((E().time() - ls_.next_frame) / cfg_.frame_interval + 1);
+    }
+    const auto now = Clock::now();
+    if (cfg_.checkpoint_interval > 0 && now - last_ckpt_ > std::chrono::duration<double>(cfg_.checkpoint_interval))
       checkpoint();
-      status = "interrupted";
-      message = std::string("stopped by ") + (g_signal == SIGINT ? "SIGINT" : "SIGTERM") +
-                "; the state is in checkpoint.bin: drydem run --resume " + out_dir + " goes on";
-      code = kExitInterrupted;
-      log->warn("{} at t = {:.6g} s, step {}", message, E.time(), E.steps());
-    } else {
-      if (ls.end == 2) converged = true;   // resumed after the loop had ended
-      ls.end = converged ? 2 : 1;
-      if (converged) status = "converged";
-      if (cfg.stop_speed > 0 && !converged) {
-        status = "not_converged";
-        message = "the fastest particle did not stay below run.stop_speed for run.stop_hold by the end (" +
-                  std::string(E.time() >= cfg.max_time ? "run.max_time" : "run.max_steps") + ")";
-        code = kExitNotConverged;
-      }
-      if (E.time() > ls.last_frame) write_frame();
-      if (E.time() > ls.last_sample) out->sample(row());
+    if (tty_ && now - last_progress_ > std::chrono::milliseconds(500)) {
+      std::fprintf(stderr, "\rdrydem: %s   ", progress_text(std::chrono::duration<double>(now - t0_).count()).c_str());
+      last_progress_ = now;
     }
-  } catch (const NonFiniteError& e) {
-    if (tty) std::fprintf(stderr, "\n");
-    // The frames written so far are the good ones; the bad state goes to /failure for
-    // diagnosis, outside /frames.
-    try { out->failure_state(E.snapshot(), e.step, e.particle); } catch (...) {}
-    status = "failed";
-    message = e.what();
-    code = kExitNonFinite;
-    log->error("stopped: {}", e.what());
-  } catch (const OutputError& e) {
-    if (tty) std::fprintf(stderr, "\n");
-    log->error("stopped: {}", e.what());
-    // The frames so far stay in run.h5.partial; a checkpoint of this state (if it fits) lets
-    // the run go on once there is room: the frame that failed is written again.
+    if (now - last_log_ > std::chrono::seconds(10)) {
+      log_->sinks()[1]->log(spdlog::details::log_msg(
+          "drydem", spdlog::level::info, "progress: " + progress_text(std::chrono::duration<double>(now - t0_).count())));
+      last_log_ = now;
+    }
+  }
+
+  // How the loop ended: interrupted (a checkpoint), converged, not converged or completed; the
+  // last frame and sample.
+  void end_loop() {
+    if (interrupted_) {
+      checkpoint();
+      status_ = "interrupted";
+      message_ = std::string("stopped by ") + (g_signal == SIGINT ? "SIGINT" : "SIGTERM") +
+                 "; the state is in checkpoint.bin: drydem run --resume " + out_dir_ + " goes on";
+      code_ = kExitInterrupted;
+      log_->warn("{} at t = {:.6g} s, step {}", message_, E().time(), E().steps());
+      return;
+    }
+    if (ls_.end == 2) converged_ = true;   // resumed after the loop had ended
+    ls_.end = converged_ ? 2 : 1;
+    if (converged_) status_ = "converged";
+    if (cfg_.stop_speed > 0 && !converged_) {
+      status_ = "not_converged";
+      message_ = "the fastest particle did not stay below run.stop_speed for run.stop_hold by the end (" +
+                 std::string(E().time() >= cfg_.max_time ? "run.max_time" : "run.max_steps") + ")";
+      code_ = kExitNotConverged;
+    }
+    if (E().time() > ls_.last_frame) write_frame();
+    if (E().time() > ls_.last_sample) out_->sample(row());
+  }
+
+  // summary.json (docs/output.md), the files closed, the checkpoint of a finished run removed.
+  int write_summary() {
+    Engine& e = E();
+    const long long n = e.size();
+    const double wall = ls_.wall_before + std::chrono::duration<double>(Clock::now() - last_ckpt_).count();
+    nlohmann::json s;
+    s["drydem_version"] = DRYDEM_VERSION;
+    s["backend"] = DRYDEM_BACKEND_NAME;
+    s["precision"] = sizeof(Real) == 8 ? "double" : "float";
+    s["threads"] = omp_get_max_threads();
+    s["status"] = status_;
+    if (!message_.empty()) s["message"] = message_;
+    s["particles"] = n;
+    s["bodies"] = e.body_count();
+    s["steps"] = e.steps();
+    s["converged"] = cfg_.stop_speed > 0 ? nlohmann::json(converged_) : nlohmann::json(nullptr);
+    s["sim_time_s"] = e.time();
+    s["wall_time_s"] = wall;
+    s["particle_steps_per_s"] = wall > 0 ? double(n) * double(e.steps()) / wall : 0.0;
+    s["checkpoints_written"] = checkpoints_;
+    s["resumed"] = resume_;
+    s["neighbor_rebuilds"] = e.rebuilds();
+    s["steps_per_rebuild"] =
+        e.rebuilds() > 0 ? nlohmann::json(double(e.steps()) / double(e.rebuilds())) : nlohmann::json(nullptr);
+    s["stage_seconds"] = stage_json(e, wall);
+    s["max_neighbors"] = e.max_neighbors();
+    nlohmann::json bounds;
+    for (int b = 0; b < static_cast<int>(DtBound::Count); ++b)
+      bounds[dt_bound_name(static_cast<DtBound>(b))] = e.bound_counts()[b];
+    s["dt_bound_steps"] = bounds;
+    if (cfg_.dt_fixed > 0)
+      s["fixed_dt"] = {{"dt_s", cfg_.dt_fixed}, {"max_ratio_to_adaptive", e.fixed_dt_ratio()},
+                       {"bound", dt_bound_name(e.fixed_dt_ratio_bound())}, {"step", e.fixed_dt_ratio_step()}};
+    s["features"] = {{"friction", e.features().friction}, {"rolling", e.features().rolling},
+                     {"bridges", e.features().bridges},   {"wall", e.features().wall},
+                     {"gravity", e.features().gravity},   {"drag", e.features().drag},
+                     {"bodies", e.features().bodies}};
+    s["final"] = {{"kinetic_energy_J", e.last_kick().kinetic},
+                  {"max_speed_m_per_s", e.last_kick().v_max},
+                  {"max_overlap_ratio", e.last_pair().max_overlap_ratio},
+                  {"contacts_per_particle", n ? double(e.last_pair().contacts) / n : 0.0},
+                  {"dt_s", e.dt()}};
+    s["frames"] = out_->frames();
     try {
-      checkpoint();
-      log->error("the state is in {}: free space, then `drydem run --resume {}` goes on", ckpt_path, out_dir);
-    } catch (const std::exception& c) {
-      log->error("{}", c.what());
+      s["diagnostics"] = diag_->summary(e);
+    } catch (const std::exception&) {
     }
-    log->flush();
-    return kExitIo;
-  }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
-  const double wall = ls.wall_before + std::chrono::duration<double>(Clock::now() - last_ckpt).count();
-  nlohmann::json s;
-  s["drydem_version"] = DRYDEM_VERSION;
-  s["backend"] = DRYDEM_BACKEND_NAME;
-  s["precision"] = sizeof(Real) == 8 ? "double" : "float";
-  s["threads"] = omp_get_max_threads();
-  s["status"] = status;
-  if (!message.empty()) s["message"] = message;
-  s["particles"] = n;
-  s["bodies"] = E.body_count();
-  s["steps"] = E.steps();
-  s["converged"] = cfg.stop_speed > 0 ? nlohmann::json(converged) : nlohmann::json(nullptr);
-  s["sim_time_s"] = E.time();
-  s["wall_time_s"] = wall;
-  s["particle_steps_per_s"] = wall > 0 ? double(n) * double(E.steps()) / wall : 0.0;
-  s["checkpoints_written"] = checkpoints;
-  s["resumed"] = resume;
-  s["neighbor_rebuilds"] = E.rebuilds();
-  s["steps_per_rebuild"] = E.rebuilds() > 0 ? nlohmann::json(double(E.steps()) / double(E.rebuilds())) : nlohmann::json(nullptr);
-  s["stage_seconds"] = stage_json(E, wall);
-  s["max_neighbors"] = E.max_neighbors();
-  nlohmann::json bounds;
-  for (int b = 0; b < static_cast<int>(DtBound::Count); ++b)
-    bounds[dt_bound_name(static_cast<DtBound>(b))] = E.bound_counts()[b];
-  s["dt_bound_steps"] = bounds;
-  if (cfg.dt_fixed > 0)
-    s["fixed_dt"] = {{"dt_s", cfg.dt_fixed}, {"max_ratio_to_adaptive", E.fixed_dt_ratio()},
-                     {"bound", dt_bound_name(E.fixed_dt_ratio_bound())}, {"step", E.fixed_dt_ratio_step()}};
-  s["features"] = {{"friction", E.features().friction}, {"rolling", E.features().rolling},
-                   {"bridges", E.features().bridges},   {"wall", E.features().wall},
-                   {"gravity", E.features().gravity},   {"drag", E.features().drag},
-                   {"bodies", E.features().bodies}};
-  s["final"] = {{"kinetic_energy_J", E.last_kick().kinetic},
-                {"max_speed_m_per_s", E.last_kick().v_max},
-                {"max_overlap_ratio", E.last_pair().max_overlap_ratio},
-                {"contacts_per_particle", n ? double(E.last_pair().contacts) / n : 0.0},
-                {"dt_s", E.dt()}};
-  s["frames"] = out->frames();
-  try {
-    s["diagnostics"] = diag.summary(E);
-  } catch (const std::exception&) {
-  }
-  if (code == kExitNonFinite) s["last_good_frame_time_s"] = ls.last_frame;
-  if (interrupted) s["resume"] = "drydem run --resume " + out_dir;
-  const bool complete = code == kExitOk || code == kExitNotConverged;
-  s["files"] = {{"h5", complete ? "run.h5" : "run.h5.partial"}, {"xdmf", complete ? "run.xdmf" : ""},
-                {"platelets_xdmf", complete && E.body_count() > 0 ? "run_platelets.xdmf" : ""},
-                {"config", "config.toml"}, {"log", "run.log"}};
-  try {
-    out->finish(code == kExitOk || code == kExitNotConverged);
-    write_atomic(out_dir + "/summary.json", s.dump(2) + "\n");
-    if (complete) {   // a finished run needs no checkpoint
-      std::error_code ec;
-      std::filesystem::remove(ckpt_path, ec);
+    if (code_ == kExitNonFinite) s["last_good_frame_time_s"] = ls_.last_frame;
+    if (interrupted_) s["resume"] = "drydem run --resume " + out_dir_;
+    const bool complete = code_ == kExitOk || code_ == kExitNotConverged;
+    s["files"] = {{"h5", complete ? "run.h5" : "run.h5.partial"}, {"xdmf", complete ? "run.xdmf" : ""},
+                  {"platelets_xdmf", complete && e.body_count() > 0 ? "run_platelets.xdmf" : ""},
+                  {"config", "config.toml"}, {"log", "run.log"}};
+    try {
+      out_->finish(complete);
+      write_atomic(out_dir_ + "/summary.json", s.dump(2) + "\n");
+      if (complete) {   // a finished run needs no checkpoint
+        std::error_code ec;
+        std::filesystem::remove(ckpt_path_, ec);
+      }
+    } catch (const std::exception& ex) {
+      log_->error("{}", ex.what());
+      return kExitIo;
     }
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return kExitIo;
-  }
-  log->info("{}: {} steps, t = {:.4g} s, {:.1f} s wall, {:.3g} particle-steps/s; results in {}", status,
-            E.steps(), E.time(), wall, s["particle_steps_per_s"].get<double>(), out_dir);
-  {
+    log_->info("{}: {} steps, t = {:.4g} s, {:.1f} s wall, {:.3g} particle-steps/s; results in {}", status_,
+               e.steps(), e.time(), wall, s["particle_steps_per_s"].get<double>(), out_dir_);
     std::string parts;
     double rest = wall;
     for (int k = 0; k < static_cast<int>(Stage::Count); ++k) {
-      const double v = E.stage_seconds()[k];
+      const double v = e.stage_seconds()[k];
       rest -= v;
-      if (k == static_cast<int>(Stage::Bodies) && E.body_count() == 0) continue;
+      if (k == static_cast<int>(Stage::Bodies) && e.body_count() == 0) continue;
       parts += fmt::format("{}{} {:.0f} %", parts.empty() ? "" : ", ", stage_name(static_cast<Stage>(k)),
                            wall > 0 ? 100 * v / wall : 0.0);
     }
     parts += fmt::format(", output and other {:.0f} %", wall > 0 ? 100 * std::max(0.0, rest) / wall : 0.0);
-    log->info("wall time by stage: {}; a neighbour rebuild every {:.1f} steps", parts,
-              E.rebuilds() > 0 ? double(E.steps()) / double(E.rebuilds()) : 0.0);
+    log_->info("wall time by stage: {}; a neighbour rebuild every {:.1f} steps", parts,
+               e.rebuilds() > 0 ? double(e.steps()) / double(e.rebuilds()) : 0.0);
+    return code_;
   }
-  return code;
+
+  const Config& cfg_;
+  const std::string& resolved_;
+  const std::string out_dir_;
+  const bool resume_;
+  const std::string ckpt_path_;
+  // Declared in this order so that they are released in the reverse one: the output is closed
+  // under the folder's lock, the engine last.
+  std::unique_ptr<BlobReader> ck_;
+  std::unique_ptr<Engine> eng_;
+  std::unique_ptr<DryingDiagnostics> diag_;
+  LoopState ls_;
+  std::unique_ptr<FolderLock> lock_;
+  std::unique_ptr<RunOutput> out_;
+  std::shared_ptr<spdlog::logger> log_;
+  bool tty_ = false, fixed_warned_ = false, converged_ = false, interrupted_ = false;
+  Clock::time_point t0_, last_progress_, last_log_, last_ckpt_;
+  long long steps0_ = 0, checkpoints_ = 0;
+  double time0_ = 0;
+  std::string status_ = "completed", message_;
+  int code_ = kExitOk;
+};
+
+int simulate(const Config& cfg, const std::string& resolved, const std::string& out_dir, bool resume) {
+  return RunSession(cfg, resolved, out_dir, resume).run();
 }
 
 }  // namespace

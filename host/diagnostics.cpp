@@ -94,7 +94,7 @@ DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume
   st.radius.pull();
   st.body.pull();
   for (Index i = 0; i < e.size(); ++i)
-    if (st.body[i] < 0) solid_volume_ += 4.0 / 3.0 * kPi * std::pow(double(st.radius[i]), 3);
+    if (st.body[i] < 0) solid_volume_ += sphere_volume(double(st.radius[i]));
   solid_volume_ += e.body_count() * platelet_volume;
   area_ = e.config().lx * e.config().ly;
   std::vector<Eigen::Vector3d> p;

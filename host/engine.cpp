@@ -101,7 +101,7 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   double ztop = -std::numeric_limits<double>::max();
   for (Index i = 0; i < nsph; ++i) {
     const double R = sc.radius[i];
-    const double m = 4.0 / 3.0 * kPi * cfg.density * R * R * R;
+    const double m = sphere_mass(cfg.density, R);
     store_.x[i] = Real(sc.x[i]); store_.y[i] = Real(sc.y[i]); store_.z[i] = Real(sc.z[i]);
     store_.vx[i] = Real(sc.vx[i]); store_.vy[i] = Real(sc.vy[i]); store_.vz[i] = Real(sc.vz[i]);
     store_.wx[i] = Real(sc.wx[i]); store_.wy[i] = Real(sc.wy[i]); store_.wz[i] = Real(sc.wz[i]);
@@ -149,7 +149,7 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
       r = std::max(r, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]) + sh.radius[k]);
     ztop = std::max(ztop, b.z + r);
   }
-  mmin_ = 4.0 / 3.0 * kPi * cfg.density * rmin_ * rmin_ * rmin_;
+  mmin_ = sphere_mass(cfg.density, rmin_);
   check_derived(sc);
   extra_cut_ = feat_.bridges ? double(cp_.d_rupt) : 0.0;
   front_start_ = cfg.front_start >= 0 ? cfg.front_start : ztop;
@@ -201,7 +201,7 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
                   "is not finite in %s precision: material.density = %g kg/m^3 and the radii %g to %g m give masses "
                   "of %g to %g kg",
                   double(kick_.kinetic), double(kick_.a_max), double(kick_.v_max), sizeof(Real) == 8 ? "double" : "float",
-                  cfg.density, rmin_, rmax_, mmin_, 4.0 / 3.0 * kPi * cfg.density * rmax_ * rmax_ * rmax_);
+                  cfg.density, rmin_, rmax_, mmin_, sphere_mass(cfg.density, rmax_));
     throw ConfigError(m);
   }
   choose_dt();
@@ -216,7 +216,7 @@ void Engine::check_derived(const Scene& sc) {
              std::isfinite(double(r) * double(r)));
   };
   for (const double R : {rmin_, rmax_}) {
-    const double m = 4.0 / 3.0 * kPi * cfg_.density * R * R * R, I = 0.4 * m * R * R;
+    const double m = sphere_mass(cfg_.density, R), I = 0.4 * m * R * R;
     const double k = double(cp_.E_eff) * std::sqrt(R / 2);   // Hertz stiffness scale of two such spheres, N/m^1.5
     const char* what = bad(m) ? "mass" : bad(I) ? "moment of inertia" : bad(k) ? "Hertz stiffness" : nullptr;
     if (!what) continue;
@@ -349,7 +349,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
     double rmax = 0, drag = 0, drag_rot = 0;
     for (std::size_t c = 0; c < sh.size(); ++c, ++i) {
       const double Rc = sh.radius[c];
-      const double m = 4.0 / 3.0 * kPi * cfg_.density * Rc * Rc * Rc;
+      const double m = sphere_mass(cfg_.density, Rc);
       const double d2 = sh.ox[c] * sh.ox[c] + sh.oy[c] * sh.oy[c] + sh.oz[c] * sh.oz[c];
       rmax = std::max(rmax, std::sqrt(d2));
       drag += stokes_coefficient(eta, Rc);

@@ -48,7 +48,7 @@ Shape shape_from_spheres(std::vector<double> x, std::vector<double> y, std::vect
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   std::vector<double> m(n);
   for (std::size_t i = 0; i < n; ++i) {
-    m[i] = 4.0 / 3.0 * kPi * density * r[i] * r[i] * r[i];
+    m[i] = sphere_mass(density, r[i]);
     M += m[i];
     c += m[i] * Eigen::Vector3d(x[i], y[i], z[i]);
   }

@@ -354,7 +354,7 @@ Scene build_filament_once(const Config& c, FilamentReport* rep) {
                   lx, ly, lz);
     throw ConfigError(m);
   }
-  const double V = lx * ly * lz, hb = lz / c.bins, vsp = 4.0 / 3.0 * kPi * Rs * Rs * Rs;
+  const double V = lx * ly * lz, hb = lz / c.bins, vsp = sphere_volume(Rs);
   std::mt19937_64 rng(c.seed);
   FilamentReport r;
   r.lx = lx; r.ly = ly; r.lz = lz;

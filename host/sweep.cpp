@@ -527,52 +527,11 @@ int sweep_status(const std::string& dir) {
 
 }  // namespace
 
-int sweep_main(int argc, char** argv) {
-  CLI::App app{"drydem sweep: a grid of runs, one folder each; run here or through Slurm", "drydem sweep"};
-  std::string sweep_file, out_dir = "drydem-sweep", status_dir;
-  int jobs = 0;
-  bool scripts_only = false;
-  app.add_option("sweep", sweep_file, "the sweep's TOML file (base, jobs, cpus_per_task, max_phi_total, [grid], [set])");
-  app.add_option("--out", out_dir, "the sweep's folder")->capture_default_str();
-  app.add_option("--jobs", jobs, "runs at a time here (overrides the file's jobs)")->check(CLI::PositiveNumber);
-  app.add_flag("--scripts-only", scripts_only,
-               "write the run folders, sweep.slurm and runs.txt, and run nothing (for a cluster)");
-  app.add_option("--status", status_dir,
-                 "read the run folders of the sweep in DIR, update DIR/sweep.json and print a table; exit 0 when "
-                 "every run is complete, 7 while some are pending, running or interrupted, else 6 (some failed)")
-      ->type_name("DIR");
-  if (const int code = parse_plain_command(app, argc, argv, "drydem sweep"); code >= 0) return code;
-  if (!status_dir.empty()) {
-    if (!sweep_file.empty() || scripts_only || jobs > 0) {
-      std::fprintf(stderr, "drydem sweep: error: --status DIR takes nothing else (the sweep's folder is DIR)\n");
-      return kExitConfig;
-    }
-    return sweep_status(status_dir);
-  }
-  if (sweep_file.empty()) {
-    std::fprintf(stderr, "drydem sweep: error: the sweep file is missing: drydem sweep SWEEP.toml, or "
-                         "drydem sweep --status DIR\n");
-    return kExitConfig;
-  }
-  SweepSpec spec;
-  try {
-    spec = read_sweep(sweep_file);
-  } catch (const ConfigError& e) {
-    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
-    return kExitConfig;
-  }
-  if (jobs > 0) spec.jobs = jobs;
-  // Every combination of the grid, each resolved against the base now: a bad key stops the
-  // sweep before anything runs; a bad value marks that run failed and the others go on.
+// Every combination of the grid, in order (the last key fastest), each with its folder and
+// its drydem run arguments.
+std::vector<RunSpec> expand_grid(const SweepSpec& spec, const std::string& abs_out) {
   std::vector<RunSpec> runs;
   std::vector<std::size_t> idx(spec.grid.size(), 0);
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec) {
-    std::fprintf(stderr, "drydem sweep: error: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
-    return kExitIo;
-  }
-  const std::string abs_out = fs::absolute(out_dir).lexically_normal().string();
   for (bool more = true; more;) {
     RunSpec r;
     for (std::size_t k = 0; k < spec.grid.size(); ++k) r.params.emplace_back(spec.grid[k].first, spec.grid[k].second[idx[k]]);
@@ -596,6 +555,15 @@ int sweep_main(int argc, char** argv) {
       idx[k] = 0;
     }
   }
+  return runs;
+}
+
+// Each run resolved against the base now: a bad key stops the sweep before anything runs (exit
+// 2); a bad value marks that run failed and the others go on; max_phi_total leaves runs out.
+// Writes config.toml (or the failure's summary.json) of every pending run. -1 to go on, else the
+// exit code.
+int prepare_runs(const SweepSpec& spec, std::vector<RunSpec>& runs) {
+  std::error_code ec;
   for (auto& r : runs) {
     const FolderState state = folder_state(r.dir);
     r.status = state.status;
@@ -651,39 +619,12 @@ int sweep_main(int argc, char** argv) {
     std::fprintf(stderr, "drydem sweep: error: max_phi_total leaves no run\n");
     return kExitConfig;
   }
-  // The cluster's way in: one shell line per run, and a job array of the same.
-  const std::string self = fs::canonical("/proc/self/exe").string();
-  try {
-    write_atomic(abs_out + "/runs.txt", runs_txt(runs, self, spec.cpus_per_task));
-    write_atomic(abs_out + "/sweep.slurm", sweep_slurm(runs, self, abs_out, spec.cpus_per_task));
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
-    return kExitIo;
-  }
-  const nlohmann::json head{{"sweep_file", sweep_file}, {"base", spec.base}, {"cpus_per_task", spec.cpus_per_task}};
-  const std::string index = abs_out + "/sweep.json";
-  if (scripts_only) {
-    try {
-      write_index(index, head, runs);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
-      return kExitIo;
-    }
-    std::printf("drydem sweep: %zu run folders in %s; sbatch %s/sweep.slurm, or: parallel -j %d < %s/runs.txt "
-                "(%d thread%s a run)\n",
-                runs.size(), abs_out.c_str(), abs_out.c_str(),
-                std::max(1, int(std::max(1u, std::thread::hardware_concurrency())) / spec.cpus_per_task),
-                abs_out.c_str(), spec.cpus_per_task, spec.cpus_per_task == 1 ? "" : "s");
-    return kExitOk;
-  }
-  // Here: at most `jobs` runs at a time, each with its share of the cores. sweep.json is
-  // there from the start, so that --status can read the folders while the sweep goes.
-  try {
-    write_index(index, head, runs);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
-    return kExitIo;
-  }
+  return -1;
+}
+
+// Here: at most `jobs` runs at a time, each with its share of the cores; SIGINT/SIGTERM are
+// passed on (each run checkpoints and stops). Returns how many runs ended now.
+std::size_t run_here(const SweepSpec& spec, std::vector<RunSpec>& runs, const std::string& self) {
   const int cores = std::max(1u, std::thread::hardware_concurrency());
   const int threads = std::max(1, cores / spec.jobs);
   g_sweep_signal = 0;
@@ -757,12 +698,11 @@ int sweep_main(int argc, char** argv) {
   }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  try {
-    write_index(index, head, runs);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
-    return kExitIo;
-  }
+  return done_now;
+}
+
+// The last line and the failed runs; the exit code of the whole sweep.
+int report_sweep(const std::vector<RunSpec>& runs, std::size_t done_now, const std::string& index) {
   std::size_t complete = 0, failed = 0, to_go = 0;
   for (const auto& r : runs) {
     complete += r.status == RunStatus::Complete;
@@ -775,6 +715,85 @@ int sweep_main(int argc, char** argv) {
     if (r.status == RunStatus::Failed) std::printf("  failed: %s: %s\n", r.dir.c_str(), r.message.c_str());
   if (g_sweep_signal) return kExitInterrupted;
   return failed > 0 ? kExitSweepFailures : kExitOk;
+}
+
+int sweep_main(int argc, char** argv) {
+  CLI::App app{"drydem sweep: a grid of runs, one folder each; run here or through Slurm", "drydem sweep"};
+  std::string sweep_file, out_dir = "drydem-sweep", status_dir;
+  int jobs = 0;
+  bool scripts_only = false;
+  app.add_option("sweep", sweep_file, "the sweep's TOML file (base, jobs, cpus_per_task, max_phi_total, [grid], [set])");
+  app.add_option("--out", out_dir, "the sweep's folder")->capture_default_str();
+  app.add_option("--jobs", jobs, "runs at a time here (overrides the file's jobs)")->check(CLI::PositiveNumber);
+  app.add_flag("--scripts-only", scripts_only,
+               "write the run folders, sweep.slurm and runs.txt, and run nothing (for a cluster)");
+  app.add_option("--status", status_dir,
+                 "read the run folders of the sweep in DIR, update DIR/sweep.json and print a table; exit 0 when "
+                 "every run is complete, 7 while some are pending, running or interrupted, else 6 (some failed)")
+      ->type_name("DIR");
+  if (const int code = parse_plain_command(app, argc, argv, "drydem sweep"); code >= 0) return code;
+  if (!status_dir.empty()) {
+    if (!sweep_file.empty() || scripts_only || jobs > 0) {
+      std::fprintf(stderr, "drydem sweep: error: --status DIR takes nothing else (the sweep's folder is DIR)\n");
+      return kExitConfig;
+    }
+    return sweep_status(status_dir);
+  }
+  if (sweep_file.empty()) {
+    std::fprintf(stderr, "drydem sweep: error: the sweep file is missing: drydem sweep SWEEP.toml, or "
+                         "drydem sweep --status DIR\n");
+    return kExitConfig;
+  }
+  SweepSpec spec;
+  try {
+    spec = read_sweep(sweep_file);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
+    return kExitConfig;
+  }
+  if (jobs > 0) spec.jobs = jobs;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "drydem sweep: error: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
+    return kExitIo;
+  }
+  const std::string abs_out = fs::absolute(out_dir).lexically_normal().string();
+  std::vector<RunSpec> runs = expand_grid(spec, abs_out);
+  if (const int code = prepare_runs(spec, runs); code >= 0) return code;
+  // The cluster's way in: one shell line per run, and a job array of the same.
+  const std::string self = fs::canonical("/proc/self/exe").string();
+  try {
+    write_atomic(abs_out + "/runs.txt", runs_txt(runs, self, spec.cpus_per_task));
+    write_atomic(abs_out + "/sweep.slurm", sweep_slurm(runs, self, abs_out, spec.cpus_per_task));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
+    return kExitIo;
+  }
+  const nlohmann::json head{{"sweep_file", sweep_file}, {"base", spec.base}, {"cpus_per_task", spec.cpus_per_task}};
+  const std::string index = abs_out + "/sweep.json";
+  auto write_sweep_json = [&] {
+    try {
+      write_index(index, head, runs);
+      return true;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "drydem sweep: error: %s\n", e.what());
+      return false;
+    }
+  };
+  // sweep.json is there from the start, so that --status can read the folders while the sweep goes.
+  if (!write_sweep_json()) return kExitIo;
+  if (scripts_only) {
+    std::printf("drydem sweep: %zu run folders in %s; sbatch %s/sweep.slurm, or: parallel -j %d < %s/runs.txt "
+                "(%d thread%s a run)\n",
+                runs.size(), abs_out.c_str(), abs_out.c_str(),
+                std::max(1, int(std::max(1u, std::thread::hardware_concurrency())) / spec.cpus_per_task),
+                abs_out.c_str(), spec.cpus_per_task, spec.cpus_per_task == 1 ? "" : "s");
+    return kExitOk;
+  }
+  const std::size_t done_now = run_here(spec, runs, self);
+  if (!write_sweep_json()) return kExitIo;
+  return report_sweep(runs, done_now, index);
 }
 
 }  // namespace drydem

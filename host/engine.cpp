@@ -76,11 +76,30 @@ NeighborView NeighborList::view() const {
 Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   if (sc.lx > 0) cfg_.lx = sc.lx;   // a tiled scene fills a larger box
   if (sc.ly > 0) cfg_.ly = sc.ly;
-  const Config& cfg = cfg_;
-  feat_ = drydem::features(cfg);
-  cp_ = contact_params(cfg);
-  box_.lx = Real(cfg.lx); box_.ly = Real(cfg.ly);
-  box_.periodic_x = box_.periodic_y = cfg.periodic;
+  feat_ = drydem::features(cfg_);
+  cp_ = contact_params(cfg_);
+  box_.lx = Real(cfg_.lx); box_.ly = Real(cfg_.ly);
+  box_.periodic_x = box_.periodic_y = cfg_.periodic;
+  const Index n = count_particles(sc);
+  const Index nsph = static_cast<Index>(sc.size());
+  feat_.bodies = !sc.bodies.empty();
+  store_.resize(n);
+  double ztop = load_spheres(sc);
+  if (feat_.bodies) setup_bodies(sc, nsph);
+  check_bodies_fit(sc);
+  ztop = std::max(ztop, bodies_top(sc));
+  mmin_ = sphere_mass(cfg_.density, rmin_);
+  check_derived(sc);
+  extra_cut_ = feat_.bridges ? double(cp_.d_rupt) : 0.0;
+  front_start_ = cfg_.front_start >= 0 ? cfg_.front_start : ztop;
+  check_box_and_list();
+  to_device(n);
+  first_evaluation();
+}
+
+// The DEM particles of the scene (free spheres and the bodies' constituents), checked: a free
+// particle may not name a body, a body must name a shape, and Index is 32-bit.
+Index Engine::count_particles(const Scene& sc) const {
   for (std::size_t i = 0; i < sc.size(); ++i)
     if (sc.body[i] != -1)
       throw ConfigError("scene: particle " + std::to_string(sc.id[i]) +
@@ -92,10 +111,14 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   }
   // Index is 32-bit (include/drydem/types.hpp).
   if (total > 2147483647LL) throw ConfigError("scene: " + std::to_string(total) + " DEM particles, more than 2^31");
+  return static_cast<Index>(total);
+}
+
+// The free spheres into the store (wrapped into a periodic box), with their mass and inertia;
+// sets rmin_ and rmax_ from them and returns the top of the highest.
+double Engine::load_spheres(const Scene& sc) {
+  const Config& cfg = cfg_;
   const Index nsph = static_cast<Index>(sc.size());
-  const Index n = static_cast<Index>(total);
-  feat_.bodies = !sc.bodies.empty();
-  store_.resize(n);
   rmin_ = std::numeric_limits<double>::max();
   rmax_ = 0;
   double ztop = -std::numeric_limits<double>::max();
@@ -120,9 +143,14 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
     rmax_ = std::max(rmax_, R);
     ztop = std::max(ztop, sc.z[i] + R);
   }
-  if (feat_.bodies) setup_bodies(sc, nsph);
+  return ztop;
+}
+
+// A body wider than the box would meet its own periodic image, which no pair rule sees; the
+// constituents' radii join rmin_ and rmax_.
+void Engine::check_bodies_fit(const Scene& sc) {
+  const Config& cfg = cfg_;
   for (const auto& sh : sc.shapes) {
-    // A body wider than the box would meet its own periodic image, which no pair rule sees.
     double reach = 0, rc = 0;
     for (std::size_t k = 0; k < sh.size(); ++k) {
       reach = std::max(reach, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]));
@@ -142,6 +170,11 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
       rmin_ = std::min(rmin_, sh.radius[k]);
       rmax_ = std::max(rmax_, sh.radius[k]);
     }
+}
+
+// The top of the highest body (its centre plus its farthest constituent's surface).
+double Engine::bodies_top(const Scene& sc) const {
+  double ztop = -std::numeric_limits<double>::max();
   for (const auto& b : sc.bodies) {
     const auto& sh = sc.shapes[b.shape];
     double r = 0;
@@ -149,10 +182,12 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
       r = std::max(r, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]) + sh.radius[k]);
     ztop = std::max(ztop, b.z + r);
   }
-  mmin_ = sphere_mass(cfg.density, rmin_);
-  check_derived(sc);
-  extra_cut_ = feat_.bridges ? double(cp_.d_rupt) : 0.0;
-  front_start_ = cfg.front_start >= 0 ? cfg.front_start : ztop;
+  return ztop;
+}
+
+// The periodic box must hold twice the neighbour reach; a half list needs the host.
+void Engine::check_box_and_list() {
+  const Config& cfg = cfg_;
   const double reach = 2 * rmax_ + extra_cut_ + cfg.skin;
   if (cfg.periodic && (cfg.lx < 2 * reach || cfg.ly < 2 * reach))
   {
@@ -166,6 +201,11 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   if (cfg.neighbor_list == "half" && !half_list_supported())
     throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
   nl_.half = nl_old_.half = cfg.neighbor_list == "half" || (cfg.neighbor_list == "auto" && half_list_supported());
+}
+
+// The state to the device, the bodies' maps and constituents, the neighbour lists allocated.
+void Engine::to_device(Index n) {
+  const Config& cfg = cfg_;
   store_.push_all();
   if (feat_.bodies) {
     bodies_.push_all();
@@ -178,6 +218,12 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   nl_.allocate(n, cfg.max_neighbors);
   nl_old_.allocate(n, 1);
   block_sums_.assign(kScanBlocks, 0);
+}
+
+// The first list, forces and a kick of zero length (a_max, v_max, energy), checked finite; the
+// first step.
+void Engine::first_evaluation() {
+  const Config& cfg = cfg_;
   rebuild();
   compute_forces();
   const StepParams s0 = evaluation_params();   // a kick of zero length measures a_max, v_max, energy

@@ -115,6 +115,14 @@ class Engine {
   void check_derived(const Scene& sc);
   void update_members();
   void setup_bodies(const Scene& scene, Index first);
+  // The constructor's steps, in order.
+  Index count_particles(const Scene& sc) const;
+  double load_spheres(const Scene& sc);
+  void check_bodies_fit(const Scene& sc);
+  double bodies_top(const Scene& sc) const;
+  void check_box_and_list();
+  void to_device(Index n);
+  void first_evaluation();
 
   Config cfg_;
   Features feat_;

@@ -7,6 +7,7 @@
 // this is the dimensionally consistent law it cites.
 #pragma once
 #include <cmath>
+#include "contact_hertz.hpp"
 #include "drydem/types.hpp"
 
 namespace drydem {
@@ -18,6 +19,34 @@ inline Real viscous_normal_force(Real eta_eff, Real R_eff, Real h, Real vn) {
 // Damping coefficient c = df/dv_n, for the time-step bound.
 inline Real viscous_coefficient(Real eta_eff, Real R_eff, Real h) {
   return eta_eff * std::sqrt(R_eff * h);
+}
+
+// Hertz plus damping at the end of a step, the damping seeing the normal velocity at the
+// step's end (docs/model.md section 5). `un` is the prediction from the forces at the step's
+// start, u = v(t + dt/2) + dt/2 a(t), which misses how this pair's own force changed during
+// the step. The pair adds that change and takes its own damping implicitly:
+//
+//   vn = un + dt/2 im (f_e(h) - c(h) vn - f_old),   im = 1/m_i + 1/m_j,
+//
+// f_old being the pair's force at the start, rebuilt from the overlap there,
+// h_old = h + dt vm (the drift moved the pair at the mid-step velocity vm), and the velocity
+// there, 2 vm - un. At the default step this makes the damped restitution 20 times more
+// accurate than un alone (the test Restitution.Damped...). Signs: vn > 0 separates the pair,
+// the returned force pushes it apart. With dt = 0 (an evaluation outside a step) or im = 0
+// (both sides rigid-body constituents, whose mass is the body's) it is the plain damping
+// with un.
+inline Real damped_normal_force(Real E_eff, Real eta_eff, Real R_eff, Real h, Real un, Real vm, Real dt, Real im) {
+  const Real fe = hertz_force(E_eff, R_eff, h);
+  if (eta_eff == Real(0)) return fe;
+  const Real c = viscous_coefficient(eta_eff, R_eff, h);
+  const Real g = Real(0.5) * dt * im;
+  if (g == Real(0)) return fe - c * un;
+  const Real h_old = h + dt * vm;
+  const Real f_old = h_old > Real(0)
+                         ? hertz_force(E_eff, R_eff, h_old) - viscous_coefficient(eta_eff, R_eff, h_old) * (2 * vm - un)
+                         : Real(0);
+  const Real vn = (un + g * (fe - f_old)) / (1 + g * c);
+  return fe - c * vn;
 }
 
 }  // namespace drydem

@@ -33,6 +33,7 @@ struct PairTerm {
 struct Particle {
   Vec3 r, v, u, w;   // u: the velocity predicted to the step's end (the damping's)
   Real R;
+  Real im;           // inverse mass the damping's pair correction sees: 0 for a constituent
   bool dry;
 };
 
@@ -43,6 +44,7 @@ DRYDEM_INLINE Particle load(const ParticleView& p, Index i, Real front_z) {
   q.u = Vec3{p.ux[i], p.uy[i], p.uz[i]};
   q.w = Vec3{p.wx[i], p.wy[i], p.wz[i]};
   q.R = p.radius[i];
+  q.im = p.body[i] >= 0 ? Real(0) : p.inv_mass[i];
   q.dry = q.r.z > front_z;
   return q;
 }
@@ -75,11 +77,12 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   if (h > Real(0)) {
     const Real Reff = a.R * Rj / sum;
     const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
-    const Real fn = hertz_force(c.E_eff, Reff, h) + viscous_normal_force(c.eta_contact, Reff, h, dot(a.u - uj, nrm));
+    const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
+    const Real im = a.im + (p.body[j] >= 0 ? Real(0) : p.inv_mass[j]);
+    const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, dot(a.u - uj, nrm), dot(a.v - vj, nrm), s.dt, im);
     fn_total = fn;
     out.ratio = h / (a.R < Rj ? a.R : Rj);
     if (kFriction) {
-      const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
       const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
       const Vec3 li = -(a.R - Real(0.5) * h) * nrm;
       const Vec3 lj = (Rj - Real(0.5) * h) * nrm;
@@ -134,7 +137,7 @@ DRYDEM_INLINE PairTerm wall_term(const ParticleView& p, Index i, const Particle&
     return out;
   }
   const Vec3 nrm{0, 0, 1};
-  const Real fn = hertz_force(c.E_eff, a.R, h) + viscous_normal_force(c.eta_contact, a.R, h, a.u.z);
+  const Real fn = damped_normal_force(c.E_eff, c.eta_contact, a.R, h, a.u.z, a.v.z, s.dt, a.im);
   out.f.z = fn;
   out.ratio = h / a.R;
   if (kFriction) {

@@ -37,6 +37,42 @@ TEST(ViscousLaw, OpposesRelativeNormalVelocityAndScalesWithContactRadius) {
   EXPECT_NEAR(viscous_normal_force(eta, R, h, Real(0.1)) / (-0.1 * std::sqrt(1.25e-7 * 1e-8) * 0.1), 1.0, 10 * kEps);
 }
 
+// damped_normal_force on a lone pair within one step: the pair started the step at overlap
+// h_old with normal velocity v_old and force f_old, the first half kick gave the mid-step
+// velocity vm and the prediction un, the drift the overlap h. The damping must then see
+// exactly the velocity the second half kick will give, vm + (dt/2) im f: the damping is
+// implicit, and the pair's own force change is in it (docs/model.md section 5).
+TEST(ViscousLaw, ThePairCorrectionSeesTheVelocityTheSecondKickGives) {
+  const Real E = 1.0667e7, eta = 0.1, R = 1.25e-7, dt = 7.7e-9;
+  const Real im = 2 / 2.618e-16;   // two spheres of R = 0.25 um, rho = 4000
+  for (double v_old : {-0.1, -0.03, 0.02, 0.08}) {   // approaching and separating
+    const Real h_old = 1e-8;
+    const Real f_old = hertz_force(E, R, h_old) - viscous_coefficient(eta, R, h_old) * Real(v_old);
+    const Real vm = Real(v_old) + Real(0.5) * dt * im * f_old;
+    const Real un = vm + Real(0.5) * dt * im * f_old;
+    const Real h = h_old - dt * vm;
+    ASSERT_GT(h, 0);
+    const Real f = damped_normal_force(E, eta, R, h, un, vm, dt, im);
+    const Real v_end = vm + Real(0.5) * dt * im * f;
+    const Real v_seen = (hertz_force(E, R, h) - f) / viscous_coefficient(eta, R, h);
+    EXPECT_NEAR(v_seen / v_end, 1.0, sizeof(Real) == 8 ? 1e-9 : 1e-3) << "v_old " << v_old;
+    // u alone (the plain damping) misses it by the force change over the step.
+    const Real v_plain = un;
+    EXPECT_GT(std::abs(v_plain - v_end), 10 * std::abs(v_seen - v_end)) << "v_old " << v_old;
+  }
+  // Outside a step (dt = 0) or between two constituents (im = 0): the plain damping with un.
+  const Real h = 1e-8, un = -0.05;
+  const Real plain = hertz_force(E, R, h) + viscous_normal_force(eta, R, h, un);
+  EXPECT_NEAR(damped_normal_force(E, eta, R, h, un, Real(0.3), Real(0), im) / plain, 1.0, 10 * kEps);
+  EXPECT_NEAR(damped_normal_force(E, eta, R, h, un, Real(0.3), dt, Real(0)) / plain, 1.0, 10 * kEps);
+  // A contact that began within the step (h_old <= 0) had no force at its start.
+  const Real vm = -0.1, h_new = 0.5 * 0.1 * dt;   // h_old = h + dt vm < 0
+  const Real f = damped_normal_force(E, eta, R, h_new, Real(-0.1), vm, dt, im);
+  const Real v_end = vm + Real(0.5) * dt * im * f;
+  EXPECT_NEAR((hertz_force(E, R, h_new) - f) / viscous_coefficient(eta, R, h_new) / v_end, 1.0,
+              sizeof(Real) == 8 ? 1e-9 : 1e-3);
+}
+
 TEST(TangentialSpring, ElasticBelowTheCoulombLimit) {
   Vec3 zeta{0, 0, 0};
   const Vec3 n{0, 0, 1}, vt{1e-3, 0, 0};

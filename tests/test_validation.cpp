@@ -95,12 +95,12 @@ namespace {
 constexpr double kEtaDamped = 0.1;   // Pa s, the damped pair's contact viscosity
 
 // The damped head-on pair of issue 18 and docs/model.md section 5: R = 0.25 um, rho = 4000,
-// E = 1e7, nu = 0.25, eta_eff = 0.1 Pa s, 0.1 m/s, the step chosen by time.safety. `phase` in [0, 1)
-// moves the start gap by that fraction of a step's travel, so the contact starts at a
-// different point within a step.
-Impact damped_head_on(double safety, double phase) {
+// E = 1e7, nu = 0.25, eta_eff = 0.1 Pa s (or `eta`), 0.1 m/s, the step chosen by time.safety.
+// `phase` in [0, 1) moves the start gap by that fraction of a step's travel, so the contact
+// starts at a different point within a step.
+Impact damped_head_on(double safety, double phase, double eta = kEtaDamped) {
   Config c = bare();
-  c.contact_viscosity = kEtaDamped;
+  c.contact_viscosity = eta;
   c.dt_fixed = 0;
   c.safety = safety;
   const double v = 0.1;
@@ -126,14 +126,14 @@ Impact damped_head_on(double safety, double phase) {
 // The same impact by brute force: m_eff h'' = -k h^(3/2) - eta sqrt(R_eff h) h' (the Hertz
 // and viscous laws of MODEL.md section 2 in the pair's relative coordinate), RK4 with `n`
 // steps per unit of the undamped contact time scale, the exit interpolated.
-Impact damped_reference(int n) {
+Impact damped_reference(int n, double eta = kEtaDamped) {
   const double v = 0.1, meff = sphere_mass() / 2, Reff = kR / 2;
   const double k = 2.0 / 3.0 * (1e7 / (1 - 0.0625)) * std::sqrt(Reff);
   const double hmax = std::pow(5 * meff * v * v / (4 * k), 0.4);
   const double dt = hmax / v / n;
   auto acc = [&](double h, double hd) {
     const double hp = h > 0 ? h : 0;
-    return (-k * hp * std::sqrt(hp) - kEtaDamped * std::sqrt(Reff * hp) * hd) / meff;
+    return (-k * hp * std::sqrt(hp) - eta * std::sqrt(Reff * hp) * hd) / meff;
   };
   double h = 0, hd = v, t = 0, peak = 0;
   while (true) {
@@ -164,38 +164,47 @@ TEST(Restitution, DampedContactTimeAndRestitutionConvergeAtSecondOrder) {
   const double e_ref = ref.v_after / 0.1;
   ASSERT_GT(e_ref, 0.3);
   ASSERT_LT(e_ref, 0.9);   // a strongly damped impact (e = 0.6003): the damping decides it
+  const Impact elastic_ref = damped_reference(200000, 0.0);
   // Each error is the mean over 16 start phases across a step: where a contact starts and
-  // ends within a step scatters e by about 1e-2 at the default step (docs/model.md section 5), which
-  // would otherwise hide the order.
+  // ends within a step scatters e by about 1e-2 at the default step (docs/model.md section 5),
+  // which would otherwise hide the order. The same pair without damping, at the same steps and
+  // phases, gives the contact-time error of the Verlet step alone.
   constexpr int kSteps = 4, kPhases = 16;
   const double safeties[kSteps] = {0.1, 0.05, 0.025, 0.0125};
-  double err_t[kSteps], err_e[kSteps];
+  double err_t[kSteps], err_e[kSteps], err_t0[kSteps];
   for (int k = 0; k < kSteps; ++k) {
-    double st = 0, se = 0;
+    double st = 0, se = 0, st0 = 0;
     for (int ph = 0; ph < kPhases; ++ph) {
       const Impact r = damped_head_on(safeties[k], (ph + 0.5) / kPhases);
       st += r.duration / ref.duration - 1;
       se += r.v_after / 0.1 - e_ref;
+      st0 += damped_head_on(safeties[k], (ph + 0.5) / kPhases, 0.0).duration / elastic_ref.duration - 1;
     }
     err_t[k] = st / kPhases;
     err_e[k] = se / kPhases;
-    std::printf("safety %-6g t_c error %+.3e  e error %+.3e (e reference %.6f)\n", safeties[k], err_t[k], err_e[k],
-                e_ref);
+    err_t0[k] = st0 / kPhases;
+    std::printf("safety %-6g t_c error %+.3e (undamped %+.3e)  e error %+.3e = %+.3f %% (e reference %.6f)\n",
+                safeties[k], err_t[k], err_t0[k], err_e[k], 100 * err_e[k] / e_ref, e_ref);
   }
-  // The default step (0.05): t_c within 0.3 % (the mid-step velocity missed it by 2.5 %).
-  EXPECT_LT(std::abs(err_t[1]), 3e-3);
-  EXPECT_LT(std::abs(err_e[1]), 1.5e-2);
+  // The default step (0.05): e within 0.3 % (the mid-step velocity alone missed it by 0.45 %,
+  // the velocity predicted from the step's start by 1.7 %).
+  EXPECT_LT(std::abs(err_e[1]) / e_ref, 3e-3);
+  // t_c: within 0.5 %, and within 0.1 % of the undamped pair's error, which is the Verlet
+  // step's on a Hertz contact about 14 steps long: the damping adds almost nothing to it.
+  EXPECT_LT(std::abs(err_t[1]), 5e-3);
+  EXPECT_LT(std::abs(err_t[1] - err_t0[1]), 1e-3);
   if (kDouble) {
-    // e: second order between every pair of steps (the mid-step velocity gave order 1 or less).
+    // Second order between every pair of steps, for e, t_c and the undamped t_c.
     for (int k = 0; k + 1 < kSteps; ++k) {
-      const double order = std::log2(std::abs(err_e[k] / err_e[k + 1]));
-      EXPECT_GT(order, 1.7) << "e, safety " << safeties[k] << " to " << safeties[k + 1];
-      EXPECT_LT(order, 2.4) << "e, safety " << safeties[k] << " to " << safeties[k + 1];
+      const double orders[3] = {std::log2(std::abs(err_e[k] / err_e[k + 1])),
+                                std::log2(std::abs(err_t[k] / err_t[k + 1])),
+                                std::log2(std::abs(err_t0[k] / err_t0[k + 1]))};
+      const char* names[3] = {"e", "t_c", "undamped t_c"};
+      for (int q = 0; q < 3; ++q) {
+        EXPECT_GT(orders[q], 1.7) << names[q] << ", safety " << safeties[k] << " to " << safeties[k + 1];
+        EXPECT_LT(orders[q], 2.4) << names[q] << ", safety " << safeties[k] << " to " << safeties[k + 1];
+      }
     }
-    // t_c: its error changes sign near 0.1, so its order shows at the finer steps.
-    const double order_t = std::log2(std::abs(err_t[2] / err_t[3]));
-    EXPECT_GT(order_t, 1.5) << "t_c, safety 0.025 to 0.0125";
-    EXPECT_LT(order_t, 2.5) << "t_c, safety 0.025 to 0.0125";
   }
 }
 

@@ -612,16 +612,15 @@ class RunSession {
     }
     log_->info("{}: {} steps, t = {:.4g} s, {:.1f} s wall, {:.3g} particle-steps/s; results in {}", status_,
                e.steps(), e.time(), wall, s["particle_steps_per_s"].get<double>(), out_dir_);
+    // The fractions summary.json holds, in stage order (a bodies stage only with bodies).
+    const nlohmann::json& frac = s["stage_seconds"]["fraction"];
     std::string parts;
-    double rest = wall;
     for (int k = 0; k < static_cast<int>(Stage::Count); ++k) {
-      const double v = e.stage_seconds()[k];
-      rest -= v;
       if (k == static_cast<int>(Stage::Bodies) && e.body_count() == 0) continue;
-      parts += fmt::format("{}{} {:.0f} %", parts.empty() ? "" : ", ", stage_name(static_cast<Stage>(k)),
-                           wall > 0 ? 100 * v / wall : 0.0);
+      const char* name = stage_name(static_cast<Stage>(k));
+      parts += fmt::format("{}{} {:.0f} %", parts.empty() ? "" : ", ", name, 100 * frac[name].get<double>());
     }
-    parts += fmt::format(", output and other {:.0f} %", wall > 0 ? 100 * std::max(0.0, rest) / wall : 0.0);
+    parts += fmt::format(", output and other {:.0f} %", 100 * frac["output_and_other"].get<double>());
     log_->info("wall time by stage: {}; a neighbour rebuild every {:.1f} steps", parts,
                e.rebuilds() > 0 ? double(e.steps()) / double(e.rebuilds()) : 0.0);
     return code_;

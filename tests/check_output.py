@@ -75,6 +75,18 @@ if sorted(k for k in st if k != "fraction") == sorted(stages):
           "the stages (%g s) do not add up to wall_time_s (%g s)" % (sum(st[k] for k in stages), s["wall_time_s"]))
     check(abs(sum(st["fraction"].values()) - 1) < 1e-9, "the stage fractions do not add up to 1")
     check(st["pairs"] > 0 and st["drift"] > 0 and st["kick"] > 0, "an engine stage took no time: %s" % st)
+    # run.log's last line gives the same fractions, in percent (no bodies stage without bodies).
+    import re
+    log = open(os.path.join(out, "run.log")).read()
+    m = re.search(r"wall time by stage: (.*); a neighbour rebuild every", log)
+    check(m is not None, "run.log has no 'wall time by stage' line")
+    if m:
+        shown = dict((k.strip().replace(" ", "_"), float(v)) for k, v in re.findall(r"([a-z ]+?) (\d+) %", m.group(1)))
+        want = [k for k in stages if k != "bodies" or s["bodies"] > 0]
+        check(sorted(shown) == sorted(want), "run.log's stages %s, not %s" % (sorted(shown), sorted(want)))
+        for k in want:
+            check(abs(shown.get(k, -1) - 100 * st["fraction"][k]) <= 0.5 + 1e-9,
+                  "run.log gives %s %s %%, summary.json %.2f %%" % (k, shown.get(k), 100 * st["fraction"][k]))
     check(st["bodies"] == 0, "bodies timed in a scene without bodies")
     check((st["rebuild"] > 0) == (s["neighbor_rebuilds"] > 1), "rebuild time %g with %d rebuilds (one at the start)"
           % (st["rebuild"], s["neighbor_rebuilds"]))

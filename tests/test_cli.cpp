@@ -32,6 +32,18 @@ const char* kQuiet =
     "[box]\nperiodic = false\n[gravity]\nenabled = false\n[wall]\nenabled = false\n"
     "[fluid]\ndrag = false\n[run]\nmax_time = 1e-8\nprogress = false\n";
 
+
+// The two spheres and the platelets of `bodies_csv` (one row a platelet) in an 18 x 18 um
+// periodic box, run for `max_steps`: writes s.csv, b.csv and c.toml into d, returns c.toml.
+fs::path write_bodies_scene(const fs::path& d, const std::string& bodies_csv, int max_steps) {
+  write(d / "s.csv", kTwoSpheres);
+  write(d / "b.csv", "x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n" + bodies_csv);
+  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\nbodies_file = \"" + (d / "b.csv").string() +
+                          "\"\n[box]\nlx = 18e-6\nly = 18e-6\n[run]\nmax_steps = " + std::to_string(max_steps) +
+                          "\nmax_time = 1\nprogress = false\n");
+  return d / "c.toml";
+}
+
 }  // namespace
 
 TEST(Cli, UnknownKeyExits2NamingTheKeyAndWritesNothing) {
@@ -198,10 +210,7 @@ TEST(Cli, NonFiniteStateStopsWithExit3NamingParticleAndStep) {
 // its own image: refused with exit 2, the extent, the skin and the side in the message.
 TEST(Cli, ABodyWiderThanThePeriodicBoxIsRefusedNamingTheSkin) {
   const fs::path d = scratch("widebody");
-  write(d / "s.csv", kTwoSpheres);
-  write(d / "b.csv", "x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n9e-6,9e-6,5e-6,1,0,0,0,0,0,0,0,0,0\n");
-  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\nbodies_file = \"" + (d / "b.csv").string() +
-                          "\"\n[box]\nlx = 18e-6\nly = 18e-6\n[run]\nmax_steps = 2\nmax_time = 1\nprogress = false\n");
+  write_bodies_scene(d, "9e-6,9e-6,5e-6,1,0,0,0,0,0,0,0,0,0\n", 2);
   const Result ok = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "ok").string());
   ASSERT_EQ(ok.code, 0) << ok.output;
   const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string() +
@@ -214,13 +223,10 @@ TEST(Cli, ABodyWiderThanThePeriodicBoxIsRefusedNamingTheSkin) {
 
 TEST(Cli, PlateletsFromABodiesFileRunAndAppearInTheFrames) {
   const fs::path d = scratch("bodies");
-  write(d / "s.csv", kTwoSpheres);
-  write(d / "b.csv",
-        "x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz\n"
-        "9e-6,9e-6,5e-6,1,0,0,0,0,0,0,0,0,0\n"
-        "9e-6,9e-6,8e-6,0.9238795,0,0.3826834,0,0,0,-0.01,0,0,0\n");
-  write(d / "c.toml", "[scene]\nfile = \"" + (d / "s.csv").string() + "\"\nbodies_file = \"" + (d / "b.csv").string() +
-                          "\"\n[box]\nlx = 18e-6\nly = 18e-6\n[run]\nmax_steps = 20\nmax_time = 1\nprogress = false\n");
+  write_bodies_scene(d,
+                     "9e-6,9e-6,5e-6,1,0,0,0,0,0,0,0,0,0\n"
+                     "9e-6,9e-6,8e-6,0.9238795,0,0.3826834,0,0,0,-0.01,0,0,0\n",
+                     20);
   const Result r = run_cli("run " + (d / "c.toml").string() + " --out " + (d / "out").string());
   ASSERT_EQ(r.code, 0) << r.output;
   const auto j = nlohmann::json::parse(std::ifstream(d / "out" / "summary.json"));

@@ -28,23 +28,22 @@ inline Real viscous_coefficient(Real eta_eff, Real R_eff, Real h) {
 //
 //   vn = un + dt/2 im (f_e(h) - c(h) vn - f_old),   im = 1/m_i + 1/m_j,
 //
-// f_old being the pair's force at the start, rebuilt from the overlap there,
+// f_old being the pair's force at the step's start, rebuilt from the overlap there,
 // h_old = h + dt vm (the drift moved the pair at the mid-step velocity vm), and the velocity
-// there, 2 vm - un. At the default step this makes the damped restitution 20 times more
-// accurate than un alone (the test Restitution.Damped...). Signs: vn > 0 separates the pair,
-// the returned force pushes it apart. With dt = 0 (an evaluation outside a step) or im = 0
-// (both sides rigid-body constituents, whose mass is the body's) it is the plain damping
-// with un.
+// there, 2 vm - un; f_old = 0 where the contact began within the step (h_old <= 0). Signs:
+// vn > 0 separates the pair, the returned force pushes it apart. With dt = 0 (an evaluation
+// outside a step) or im = 0 (both sides rigid-body constituents, whose inertia is the body's)
+// it is the plain damping with un. Two square roots and a division a contact: about 12 % of
+// the peer scene's step on one core (docs/model.md). Taking f_old to first order in dt instead
+// saves one root, but the restitution then converges at order 1.4 to 1.7, not 2.
 inline Real damped_normal_force(Real E_eff, Real eta_eff, Real R_eff, Real h, Real un, Real vm, Real dt, Real im) {
-  const Real fe = hertz_force(E_eff, R_eff, h);
-  if (eta_eff == Real(0)) return fe;
-  const Real c = viscous_coefficient(eta_eff, R_eff, h);
+  const Real s = std::sqrt(R_eff * h);
+  const Real fe = Real(2) / Real(3) * E_eff * s * h;   // hertz_force
+  const Real c = eta_eff * s;                         // viscous_coefficient
   const Real g = Real(0.5) * dt * im;
-  if (g == Real(0)) return fe - c * un;
   const Real h_old = h + dt * vm;
-  const Real f_old = h_old > Real(0)
-                         ? hertz_force(E_eff, R_eff, h_old) - viscous_coefficient(eta_eff, R_eff, h_old) * (2 * vm - un)
-                         : Real(0);
+  const Real s_old = std::sqrt(h_old > Real(0) ? R_eff * h_old : Real(0));
+  const Real f_old = (Real(2) / Real(3) * E_eff * h_old - eta_eff * (2 * vm - un)) * s_old;
   const Real vn = (un + g * (fe - f_old)) / (1 + g * c);
   return fe - c * vn;
 }

@@ -45,6 +45,7 @@ TEST(ViscousLaw, OpposesRelativeNormalVelocityAndScalesWithContactRadius) {
 TEST(ViscousLaw, ThePairCorrectionSeesTheVelocityTheSecondKickGives) {
   const Real E = 1.0667e7, eta = 0.1, R = 1.25e-7, dt = 7.7e-9;
   const Real im = 2 / 2.618e-16;   // two spheres of R = 0.25 um, rho = 4000
+  const double tol = sizeof(Real) == 8 ? 1e-9 : 1e-3;
   for (double v_old : {-0.1, -0.03, 0.02, 0.08}) {   // approaching and separating
     const Real h_old = 1e-8;
     const Real f_old = hertz_force(E, R, h_old) - viscous_coefficient(eta, R, h_old) * Real(v_old);
@@ -55,22 +56,20 @@ TEST(ViscousLaw, ThePairCorrectionSeesTheVelocityTheSecondKickGives) {
     const Real f = damped_normal_force(E, eta, R, h, un, vm, dt, im);
     const Real v_end = vm + Real(0.5) * dt * im * f;
     const Real v_seen = (hertz_force(E, R, h) - f) / viscous_coefficient(eta, R, h);
-    EXPECT_NEAR(v_seen / v_end, 1.0, sizeof(Real) == 8 ? 1e-9 : 1e-3) << "v_old " << v_old;
-    // u alone (the plain damping) misses it by the force change over the step.
-    const Real v_plain = un;
-    EXPECT_GT(std::abs(v_plain - v_end), 10 * std::abs(v_seen - v_end)) << "v_old " << v_old;
+    EXPECT_NEAR(v_seen / v_end, 1.0, tol) << "v_old " << v_old;
+    // un alone (the plain damping) misses it by the force change over the step: 3e-3 to 6e-3 m/s.
+    EXPECT_GT(std::abs(un - v_end), 1e-3) << "v_old " << v_old;
   }
   // Outside a step (dt = 0) or between two constituents (im = 0): the plain damping with un.
   const Real h = 1e-8, un = -0.05;
   const Real plain = hertz_force(E, R, h) + viscous_normal_force(eta, R, h, un);
   EXPECT_NEAR(damped_normal_force(E, eta, R, h, un, Real(0.3), Real(0), im) / plain, 1.0, 10 * kEps);
   EXPECT_NEAR(damped_normal_force(E, eta, R, h, un, Real(0.3), dt, Real(0)) / plain, 1.0, 10 * kEps);
-  // A contact that began within the step (h_old <= 0) had no force at its start.
-  const Real vm = -0.1, h_new = 0.5 * 0.1 * dt;   // h_old = h + dt vm < 0
-  const Real f = damped_normal_force(E, eta, R, h_new, Real(-0.1), vm, dt, im);
+  // A contact that began within the step (h_old = h + dt vm <= 0) had no force at its start.
+  const Real vm = -0.1, h_new = 0.5 * 0.1 * dt;
+  const Real f = damped_normal_force(E, eta, R, h_new, vm, vm, dt, im);
   const Real v_end = vm + Real(0.5) * dt * im * f;
-  EXPECT_NEAR((hertz_force(E, R, h_new) - f) / viscous_coefficient(eta, R, h_new) / v_end, 1.0,
-              sizeof(Real) == 8 ? 1e-9 : 1e-3);
+  EXPECT_NEAR((hertz_force(E, R, h_new) - f) / viscous_coefficient(eta, R, h_new) / v_end, 1.0, tol);
 }
 
 TEST(TangentialSpring, ElasticBelowTheCoulombLimit) {

@@ -7,7 +7,6 @@
 // this is the dimensionally consistent law it cites.
 #pragma once
 #include <cmath>
-#include "contact_hertz.hpp"
 #include "drydem/types.hpp"
 
 namespace drydem {
@@ -33,13 +32,16 @@ inline Real viscous_coefficient(Real eta_eff, Real R_eff, Real h) {
 // there, 2 vm - un; f_old = 0 where the contact began within the step (h_old <= 0). Signs:
 // vn > 0 separates the pair, the returned force pushes it apart. With dt = 0 (an evaluation
 // outside a step) or im = 0 (both sides rigid-body constituents, whose inertia is the body's)
-// it is the plain damping with un. Two square roots and a division a contact: about 12 % of
-// the peer scene's step on one core (docs/model.md). Taking f_old to first order in dt instead
-// saves one root, but the restitution then converges at order 1.4 to 1.7, not 2.
+// it is the plain damping with un; without damping (eta_eff = 0), Hertz alone at no extra cost.
+// Two square roots and a division a contact: about 12 % of the peer scene's step on one core
+// (docs/model.md). Taking f_old to first order in dt instead saves one root, but the
+// restitution then converges at order 1.4 to 1.7, not 2.
 inline Real damped_normal_force(Real E_eff, Real eta_eff, Real R_eff, Real h, Real un, Real vm, Real dt, Real im) {
+  // One root serves Hertz and the damping at h (hertz_force, viscous_coefficient).
   const Real s = std::sqrt(R_eff * h);
-  const Real fe = Real(2) / Real(3) * E_eff * s * h;   // hertz_force
-  const Real c = eta_eff * s;                         // viscous_coefficient
+  const Real fe = Real(2) / Real(3) * E_eff * s * h;
+  if (eta_eff == Real(0)) return fe;
+  const Real c = eta_eff * s;
   const Real g = Real(0.5) * dt * im;
   const Real h_old = h + dt * vm;
   const Real s_old = std::sqrt(h_old > Real(0) ? R_eff * h_old : Real(0));

@@ -33,9 +33,15 @@ struct PairTerm {
 struct Particle {
   Vec3 r, v, u, w;   // u: the velocity predicted to the step's end (the damping's)
   Real R;
-  Real im;           // inverse mass the damping's pair correction sees: 0 for a constituent
+  Real im;           // pair_inv_mass
   bool dry;
 };
+
+// The inverse mass a contact's damping correction sees: 0 for a platelet constituent, whose
+// inertia is its body's (contact_viscous.hpp, damped_normal_force).
+DRYDEM_INLINE Real pair_inv_mass(const ParticleView& p, Index i) {
+  return p.body[i] >= 0 ? Real(0) : p.inv_mass[i];
+}
 
 DRYDEM_INLINE Particle load(const ParticleView& p, Index i, Real front_z) {
   Particle q;
@@ -44,7 +50,7 @@ DRYDEM_INLINE Particle load(const ParticleView& p, Index i, Real front_z) {
   q.u = Vec3{p.ux[i], p.uy[i], p.uz[i]};
   q.w = Vec3{p.wx[i], p.wy[i], p.wz[i]};
   q.R = p.radius[i];
-  q.im = p.body[i] >= 0 ? Real(0) : p.inv_mass[i];
+  q.im = pair_inv_mass(p, i);
   q.dry = q.r.z > front_z;
   return q;
 }
@@ -78,7 +84,7 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     const Real Reff = a.R * Rj / sum;
     const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
     const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
-    const Real im = a.im + (p.body[j] >= 0 ? Real(0) : p.inv_mass[j]);
+    const Real im = a.im + pair_inv_mass(p, j);
     const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, dot(a.u - uj, nrm), dot(a.v - vj, nrm), s.dt, im);
     fn_total = fn;
     out.ratio = h / (a.R < Rj ? a.R : Rj);

@@ -2,6 +2,7 @@
 """Runs a small scene and checks run.h5, run.xdmf and summary.json against docs/output.md."""
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -76,7 +77,6 @@ if sorted(k for k in st if k != "fraction") == sorted(stages):
     check(abs(sum(st["fraction"].values()) - 1) < 1e-9, "the stage fractions do not add up to 1")
     check(st["pairs"] > 0 and st["drift"] > 0 and st["kick"] > 0, "an engine stage took no time: %s" % st)
     # run.log's last line gives the same fractions, in percent (no bodies stage without bodies).
-    import re
     log = open(os.path.join(out, "run.log")).read()
     m = re.search(r"wall time by stage: (.*); a neighbour rebuild every", log)
     check(m is not None, "run.log has no 'wall time by stage' line")

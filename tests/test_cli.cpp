@@ -32,7 +32,6 @@ const char* kQuiet =
     "[box]\nperiodic = false\n[gravity]\nenabled = false\n[wall]\nenabled = false\n"
     "[fluid]\ndrag = false\n[run]\nmax_time = 1e-8\nprogress = false\n";
 
-
 // The two spheres and the platelets of `bodies_csv` (one row a platelet) in an 18 x 18 um
 // periodic box, run for `max_steps`: writes s.csv, b.csv and c.toml into d, returns c.toml.
 fs::path write_bodies_scene(const fs::path& d, const std::string& bodies_csv, int max_steps) {

@@ -517,6 +517,7 @@ class RunSession {
     if (now - last_log_ > std::chrono::seconds(10)) {
       log_->sinks()[1]->log(spdlog::details::log_msg(
           "drydem", spdlog::level::info, "progress: " + progress_text(std::chrono::duration<double>(now - t0_).count())));
+      log_->sinks()[1]->flush();   // the sink alone: the logger's flush_on does not see this line
       last_log_ = now;
     }
   }

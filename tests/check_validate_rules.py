@@ -103,6 +103,50 @@ try:
         want = math.degrees(math.atan(math.tan(math.radians(60)) / 0.82)) - 60
         if abs(got - want) > 1e-9 or abs(want - 4.67) > 0.01:
             bad.append(f"affine_dtheta: {got}, want {want}")
+
+    # The local coupling on made-up frames: spheres on a lattice compacted by F = diag(1, 1, 0.8)
+    # about the origin, three platelets (5 constituents along p, at 30, 50 and 70 deg from z in
+    # the x-z plane). Carried along by F, each p turns to atan(tan theta / 0.8) (the local
+    # reference, exact since the displacement is exactly affine) and the coupling is 1; held
+    # still it is 0.
+    def frames(d, follow):
+        F = np.diag([1.0, 1.0, 0.8])
+        g = np.arange(0.25e-6, 12e-6, 0.5e-6)
+        sph = np.array([[x, y, z] for x in g for y in g for z in g])
+        thetas = np.radians([30.0, 50.0, 70.0])
+        centres = np.array([[3e-6, 3e-6, 3e-6], [6e-6, 8e-6, 6e-6], [9e-6, 4e-6, 8e-6]])
+        ps = np.c_[np.sin(thetas), np.zeros(3), np.cos(thetas)]
+        with h5py.File(os.path.join(d, "run.h5"), "w") as h:
+            h.attrs["box_lo"], h.attrs["box_hi"] = [0.0, 0.0, 0.0], [12e-6, 12e-6, 0.0]
+            h.attrs["periodic"] = [0, 0, 0]
+            for k, deform in (("0", False), ("1", True)):
+                pos, body = [sph @ F.T if deform else sph], [-np.ones(len(sph), dtype=int)]
+                cs, pp = [], []
+                for b in range(3):
+                    c = F @ centres[b] if deform else centres[b]
+                    q = F @ ps[b] if deform and follow else ps[b]
+                    q = q / np.linalg.norm(q)
+                    pos.append(c + np.outer(np.arange(-2, 3) * 0.5e-6, q))
+                    body.append(np.full(5, b))
+                    cs.append(c)
+                    pp.append(q)
+                x = np.vstack(pos)
+                grp = h.create_group(f"frames/{k}")
+                grp["id"], grp["position"], grp["body"] = np.arange(len(x)), x, np.concatenate(body)
+                grp["radius"] = np.full(len(x), 0.25e-6)
+                grp["bodies/index"], grp["bodies/p"], grp["bodies/position"] = np.arange(3), np.array(pp), np.array(cs)
+        return v._local_coupling(d)
+    # The median of the three: 30 deg turns 5.82, 50 deg 6.13, 70 deg 3.77.
+    want_mid = math.degrees(math.atan(math.tan(math.radians(30)) / 0.8)) - 30
+    with tempfile.TemporaryDirectory() as d:
+        c = frames(d, True)
+        if not (c and abs(c["local"] - want_mid) < 1e-9 and abs(c["measured"] - want_mid) < 1e-9
+                and abs(c["coupling"] - 1) < 1e-9 and abs(c["ezz"] + 0.2) < 1e-9 and c["n"] == 3):
+            bad.append(f"local_coupling, carried along: {c}, want local = measured = {want_mid}, coupling 1")
+    with tempfile.TemporaryDirectory() as d:
+        c = frames(d, False)
+        if not (c and abs(c["local"] - want_mid) < 1e-9 and abs(c["measured"]) < 1e-12 and abs(c["coupling"]) < 1e-12):
+            bad.append(f"local_coupling, held still: {c}, want local {want_mid}, measured 0, coupling 0")
 except ImportError:
     bad.append("h5py is missing (Debian's python3-h5py)")
 

@@ -351,6 +351,29 @@ TEST(Output, AFullDiskStopsCleanlyAndTheRunResumesBitwise) {
   EXPECT_TRUE(want == got) << "the resumed run differs from the uninterrupted one";
 }
 
+// The progress line goes to run.log every 10 s of wall time, and is on disk while the run goes
+// (a Slurm user tails it). Written through the file sink alone, the lines stayed in its buffer
+// and reached the disk in blocks, the last one cut mid-line.
+TEST(Log, ProgressLinesAreOnDiskWhileTheRunGoes) {
+  const fs::path d = scratch("progress");
+  write(d / "c.toml", stack_config(1.0));   // far longer than the test waits
+  const pid_t pid = spawn({"run", (d / "c.toml").string(), "--out", (d / "out").string()});
+  std::string log;
+  bool running = true;
+  for (int i = 0; i < 300 && running; ++i) {   // up to 30 s; the first line is due after 10 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (fs::exists(d / "out" / "run.log")) log = read(d / "out" / "run.log");
+    if (log.find("progress: ") != std::string::npos) break;
+    running = waitpid(pid, nullptr, WNOHANG) == 0;
+  }
+  kill(pid, SIGTERM);
+  wait_code(pid);
+  ASSERT_TRUE(running) << "the run ended before its first progress line";
+  const size_t at = log.find("progress: ");
+  ASSERT_NE(at, std::string::npos) << "no progress line in run.log after 30 s:\n" << log;
+  EXPECT_NE(log.find('\n', at), std::string::npos) << "the progress line is not complete on disk:\n" << log.substr(at);
+}
+
 // Killed at random moments (SIGKILL: no last checkpoint; SIGTERM: one) with checkpoints every
 // 50 ms of wall time: every resume ends bitwise as the uninterrupted run, or is refused with a
 // message (exit 2), never different. The moments are fractions of how long a whole run takes as

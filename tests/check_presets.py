@@ -43,6 +43,7 @@ for k in sorted(set(rec) | set(paper)):
         bad.append(f"configs/paper.toml: {k} = {paper.get(k)!r}, want {expect!r}")
 # The paper's printed values (MODEL.md's defaults) in the paper preset.
 for k, v in {"bridge.volume": 1e-20, "material.contact_viscosity": 0.1, "material.friction": 0.2,
+             "material.rolling_friction": 0.3e-3,
              "fluid.viscosity_water": 1e-3, "filament.bins": 7, "box.lx": 18e-6, "box.ly": 25e-6}.items():
     if paper.get(k) != v:
         bad.append(f"configs/paper.toml: {k} = {paper.get(k)!r}, the paper prints {v!r}")

@@ -78,227 +78,283 @@ class Grid {
   std::vector<int> idx_;
 };
 
-}  // namespace
+// The relaxation of one scene, from s0 to full size. Per DEM particle: its object, its offset
+// from the object's centre at full size (lab frame; off0_ at the start, off_ after the
+// platelet's spin about its p), its full radius. Objects are the platelets (0 .. P-1), then
+// the spheres (P .. P+S-1).
+class Densifier {
+ public:
+  explicit Densifier(DensifyObjects& o);
+  DensifyReport run(double s0, double tol, long long max_iterations, bool log);
 
-DensifyReport densify(DensifyObjects& o, double s0, double tol, long long max_iterations, bool log) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const int P = int(o.com.size()), S = int(o.sphere.size()), nobj = P + S;
-  const int m = (P > 0 && o.shape) ? int(o.shape->size()) : 0;
-  const std::size_t nc = std::size_t(P) * m + S;
-  // Per DEM particle: its object, its offset from the object's centre at full size (lab
-  // frame; off0 at the start, off after the platelet's spin about its p), its full radius.
-  std::vector<int> owner(nc);
-  std::vector<Eigen::Vector3d> off0(nc, Eigen::Vector3d::Zero()), off, pos(nc);
-  std::vector<double> rad(nc);
-  std::vector<Eigen::Vector3d> axis(P);
-  std::vector<double> spin(P, 0.0), spin_at_build(P, 0.0), spin_vel(P, 0.0), spin_move(P, 0.0);
-  for (int b = 0; b < P; ++b) {
-    axis[b] = o.rot[b].col(0);   // p = R e_x
-    for (int k = 0; k < m; ++k) {
-      const std::size_t c = std::size_t(b) * m + k;
-      owner[c] = b;
-      off0[c] = o.rot[b] * Eigen::Vector3d(o.shape->ox[k], o.shape->oy[k], o.shape->oz[k]);
-      rad[c] = o.shape->radius[k];
-    }
-  }
-  for (int i = 0; i < S; ++i) {
-    owner[std::size_t(P) * m + i] = P + i;
-    rad[std::size_t(P) * m + i] = o.sphere_radius;
-  }
-  off = off0;
-  std::vector<double> gyration2(P, 0.0);   // mean squared distance from the axis p, full size
-  for (int b = 0; b < P; ++b) {
-    for (int k = 0; k < m; ++k) {
-      const Eigen::Vector3d& l = off0[std::size_t(b) * m + k];
-      gyration2[b] += (l - axis[b] * axis[b].dot(l)).squaredNorm() / m;
-    }
-  }
-  double rmax = 0, reach_all = 0, rmin_all = 1e300;
-  for (std::size_t c = 0; c < nc; ++c) {
-    rmax = std::max(rmax, rad[c]);
-    reach_all = std::max(reach_all, off[c].norm() + rad[c]);
-    rmin_all = std::min(rmin_all, rad[c]);
-  }
-  const double max_turn = 0.1 * rmin_all / reach_all;
-  // Platelets held at full size while only the spheres grow (the second phase).
-  auto scale_of = [&](int ob, double s) { return ob < P && o.platelets_full_size ? 1.0 : s; };
-  auto centre = [&](int ob) -> Eigen::Vector3d& { return ob < P ? o.com[ob] : o.sphere[ob - P]; };
-  auto first = [&](int ob) { return ob < P ? std::size_t(ob) * m : std::size_t(P) * m + (ob - P); };
-  auto count = [&](int ob) { return ob < P ? std::size_t(m) : std::size_t(1); };
-  auto set_spin = [&](int b) {   // Rodrigues: off0 turned by spin[b] about axis[b]
-    const double cs = std::cos(spin[b]), sn = std::sin(spin[b]);
-    const Eigen::Vector3d& a = axis[b];
-    for (std::size_t c = first(b); c < first(b) + m; ++c)
-      off[c] = off0[c] * cs + a.cross(off0[c]) * sn + a * a.dot(off0[c]) * (1 - cs);
-  };
+ private:
+  double scale_of(int ob, double s) const { return ob < P_ && o_.platelets_full_size ? 1.0 : s; }
+  Eigen::Vector3d& centre(int ob) { return ob < P_ ? o_.com[ob] : o_.sphere[ob - P_]; }
+  const Eigen::Vector3d& centre(int ob) const { return ob < P_ ? o_.com[ob] : o_.sphere[ob - P_]; }
+  std::size_t first(int ob) const { return ob < P_ ? std::size_t(ob) * m_ : std::size_t(P_) * m_ + (ob - P_); }
+  std::size_t count(int ob) const { return ob < P_ ? std::size_t(m_) : std::size_t(1); }
+  void set_spin(int b);
+  void build_list(double s);
+  bool list_valid(double s) const;
+  double push_of(int ob, double s);
+  void step(double worst);
+  double sweep(double s, bool apply);
+  long long relax(double s, double tol, long long max_iterations, DensifyReport& rep);
+  [[noreturn]] void stalled(const char* why, double s, const DensifyReport& rep) const;
 
-  Grid grid;
-  std::vector<Eigen::Vector3d> move(nobj), vel(nobj, Eigen::Vector3d::Zero()), at_build(nobj);
+  DensifyObjects& o_;
+  int P_, S_, nobj_, m_;
+  std::size_t nc_;
+  std::vector<int> owner_;
+  std::vector<Eigen::Vector3d> off0_, off_, pos_;
+  std::vector<double> rad_;
+  std::vector<Eigen::Vector3d> axis_;   // p = R e_x of each platelet, held
+  std::vector<double> spin_, spin_at_build_, spin_vel_, spin_move_;
+  std::vector<double> gyration2_;       // mean squared distance from the axis p, full size
+  double rmax_ = 0, reach_all_ = 0, rmin_all_ = 1e300, max_turn_ = 0;
+  Grid grid_;
+  std::vector<Eigen::Vector3d> move_, vel_, at_build_;
   // Candidate pairs per object (its particle, the other particle) within the contact
   // distance plus a skin, kept while no object has moved or turned, and no growth has
   // widened a pair, by more than the skin allows.
-  std::vector<std::size_t> list_start(nobj + 1, 0);
-  std::vector<std::pair<int, int>> list;
-  double s_build = -1, skin = 0;
-  auto build_list = [&](double s) {
-    skin = 0.3 * s * rmin_all;
-    for (std::size_t c = 0; c < nc; ++c) {
-      const Eigen::Vector3d r = centre(owner[c]) + scale_of(owner[c], s) * off[c];
-      pos[c] = Eigen::Vector3d(wrap(r.x(), o.lx), wrap(r.y(), o.ly), r.z());
+  std::vector<std::size_t> list_start_;
+  std::vector<std::pair<int, int>> list_;
+  double s_build_ = -1, skin_ = 0;
+  double last_worst_ = 1e300;
+  double worst_ = 0;                    // the last sweep's largest overlap ratio
+};
+
+Densifier::Densifier(DensifyObjects& o)
+    : o_(o),
+      P_(int(o.com.size())),
+      S_(int(o.sphere.size())),
+      nobj_(P_ + S_),
+      m_((P_ > 0 && o.shape) ? int(o.shape->size()) : 0),
+      nc_(std::size_t(P_) * m_ + S_),
+      owner_(nc_),
+      off0_(nc_, Eigen::Vector3d::Zero()),
+      pos_(nc_),
+      rad_(nc_),
+      axis_(P_),
+      spin_(P_, 0.0),
+      spin_at_build_(P_, 0.0),
+      spin_vel_(P_, 0.0),
+      spin_move_(P_, 0.0),
+      gyration2_(P_, 0.0),
+      move_(nobj_),
+      vel_(nobj_, Eigen::Vector3d::Zero()),
+      at_build_(nobj_),
+      list_start_(nobj_ + 1, 0) {
+  for (int b = 0; b < P_; ++b) {
+    axis_[b] = o.rot[b].col(0);   // p = R e_x
+    for (int k = 0; k < m_; ++k) {
+      const std::size_t c = std::size_t(b) * m_ + k;
+      owner_[c] = b;
+      off0_[c] = o.rot[b] * Eigen::Vector3d(o.shape->ox[k], o.shape->oy[k], o.shape->oz[k]);
+      rad_[c] = o.shape->radius[k];
     }
-    grid.build(pos, o.lx, o.ly, 2 * rmax + skin);
-    std::vector<std::vector<std::pair<int, int>>> per(nobj);
+  }
+  for (int i = 0; i < S_; ++i) {
+    owner_[std::size_t(P_) * m_ + i] = P_ + i;
+    rad_[std::size_t(P_) * m_ + i] = o.sphere_radius;
+  }
+  off_ = off0_;
+  for (int b = 0; b < P_; ++b) {
+    for (int k = 0; k < m_; ++k) {
+      const Eigen::Vector3d& l = off0_[std::size_t(b) * m_ + k];
+      gyration2_[b] += (l - axis_[b] * axis_[b].dot(l)).squaredNorm() / m_;
+    }
+  }
+  for (std::size_t c = 0; c < nc_; ++c) {
+    rmax_ = std::max(rmax_, rad_[c]);
+    reach_all_ = std::max(reach_all_, off_[c].norm() + rad_[c]);
+    rmin_all_ = std::min(rmin_all_, rad_[c]);
+  }
+  max_turn_ = 0.1 * rmin_all_ / reach_all_;
+}
+
+// Rodrigues: off0 turned by spin[b] about axis[b].
+void Densifier::set_spin(int b) {
+  const double cs = std::cos(spin_[b]), sn = std::sin(spin_[b]);
+  const Eigen::Vector3d& a = axis_[b];
+  for (std::size_t c = first(b); c < first(b) + m_; ++c)
+    off_[c] = off0_[c] * cs + a.cross(off0_[c]) * sn + a * a.dot(off0_[c]) * (1 - cs);
+}
+
+void Densifier::build_list(double s) {
+  skin_ = 0.3 * s * rmin_all_;
+  for (std::size_t c = 0; c < nc_; ++c) {
+    const Eigen::Vector3d r = centre(owner_[c]) + scale_of(owner_[c], s) * off_[c];
+    pos_[c] = Eigen::Vector3d(wrap(r.x(), o_.lx), wrap(r.y(), o_.ly), r.z());
+  }
+  grid_.build(pos_, o_.lx, o_.ly, 2 * rmax_ + skin_);
+  std::vector<std::vector<std::pair<int, int>>> per(nobj_);
 #pragma omp parallel for schedule(dynamic, 64)
-    for (int ob = 0; ob < nobj; ++ob) {
-      const std::size_t c0 = first(ob), c1 = c0 + count(ob);
-      for (std::size_t c = c0; c < c1; ++c)
-        grid.around(pos[c], [&](int j) {
-          if (owner[j] == ob) return;
-          const Eigen::Vector3d d(min_image(pos[c].x() - pos[j].x(), o.lx), min_image(pos[c].y() - pos[j].y(), o.ly),
-                                  pos[c].z() - pos[j].z());
-          if (d.norm() < scale_of(ob, s) * rad[c] + scale_of(owner[j], s) * rad[j] + skin)
-            per[ob].emplace_back(int(c), j);
-        });
-    }
-    list.clear();
-    for (int ob = 0; ob < nobj; ++ob) {
-      list_start[ob] = list.size();
-      list.insert(list.end(), per[ob].begin(), per[ob].end());
-    }
-    list_start[nobj] = list.size();
-    for (int ob = 0; ob < nobj; ++ob) at_build[ob] = centre(ob);
-    spin_at_build = spin;
-    s_build = s;
-  };
-  auto list_valid = [&](double s) {
-    if (s_build < 0) return false;
-    double dmax = 0;
-    for (int ob = 0; ob < nobj; ++ob) {
-      Eigen::Vector3d d = centre(ob) - at_build[ob];
-      d.x() = min_image(d.x(), o.lx);
-      d.y() = min_image(d.y(), o.ly);
-      dmax = std::max(dmax, d.norm() + (ob < P ? std::abs(spin[ob] - spin_at_build[ob]) * reach_all : 0.0));
-    }
-    // Two particles closing in, each pushed out by growth, each radius grown.
-    return 2 * dmax + 2 * (s - s_build) * (reach_all + rmax) < skin;
-  };
+  for (int ob = 0; ob < nobj_; ++ob) {
+    const std::size_t c0 = first(ob), c1 = c0 + count(ob);
+    for (std::size_t c = c0; c < c1; ++c)
+      grid_.around(pos_[c], [&](int j) {
+        if (owner_[j] == ob) return;
+        const Eigen::Vector3d d(min_image(pos_[c].x() - pos_[j].x(), o_.lx),
+                                min_image(pos_[c].y() - pos_[j].y(), o_.ly), pos_[c].z() - pos_[j].z());
+        if (d.norm() < scale_of(ob, s) * rad_[c] + scale_of(owner_[j], s) * rad_[j] + skin_)
+          per[ob].emplace_back(int(c), j);
+      });
+  }
+  list_.clear();
+  for (int ob = 0; ob < nobj_; ++ob) {
+    list_start_[ob] = list_.size();
+    list_.insert(list_.end(), per[ob].begin(), per[ob].end());
+  }
+  list_start_[nobj_] = list_.size();
+  for (int ob = 0; ob < nobj_; ++ob) at_build_[ob] = centre(ob);
+  spin_at_build_ = spin_;
+  s_build_ = s;
+}
 
-  // One sweep at scale s: measures the largest overlap ratio and, when `apply`, moves every
-  // object by the mean of the half overlaps of its contacts (the plate and the top push
-  // by the whole overlap) and turns a platelet about its p by the matching share of their
-  // moment, plus a share of its previous move (a heavy-ball step, reset when the largest
-  // overlap grows); then clamps each centre to its range.
-  double last_worst = 1e300;
-  auto sweep = [&](double s, bool apply) {
-    if (!list_valid(s)) build_list(s);
-    double worst = 0;
+bool Densifier::list_valid(double s) const {
+  if (s_build_ < 0) return false;
+  double dmax = 0;
+  for (int ob = 0; ob < nobj_; ++ob) {
+    Eigen::Vector3d d = centre(ob) - at_build_[ob];
+    d.x() = min_image(d.x(), o_.lx);
+    d.y() = min_image(d.y(), o_.ly);
+    dmax = std::max(dmax, d.norm() + (ob < P_ ? std::abs(spin_[ob] - spin_at_build_[ob]) * reach_all_ : 0.0));
+  }
+  // Two particles closing in, each pushed out by growth, each radius grown.
+  return 2 * dmax + 2 * (s - s_build_) * (reach_all_ + rmax_) < skin_;
+}
+
+// Object ob's move at scale s, into move_[ob] (and spin_move_[ob] for a platelet): the mean
+// of the half overlaps of its contacts (the plate and the top push by the whole overlap),
+// and for a platelet the turn about its p by the matching share of their moment. Returns
+// its largest overlap ratio.
+double Densifier::push_of(int ob, double s) {
+  double worst = 0;
+  Eigen::Vector3d push = Eigen::Vector3d::Zero();
+  double moment = 0, lever2 = 0;
+  int contacts = 0;
+  const Eigen::Vector3d& xo = centre(ob);
+  const double so = scale_of(ob, s);
+  auto add = [&](std::size_t c, const Eigen::Vector3d& f) {
+    push += f;
+    ++contacts;
+    if (ob < P_) {
+      const Eigen::Vector3d l = so * off_[c];
+      moment += l.cross(f).dot(axis_[ob]);
+      lever2 += (l - axis_[ob] * axis_[ob].dot(l)).squaredNorm();
+    }
+  };
+  for (std::size_t k = list_start_[ob]; k < list_start_[ob + 1]; ++k) {
+    const auto [c, j] = list_[k];
+    const double sj = scale_of(owner_[j], s);
+    const Eigen::Vector3d ri = xo + so * off_[c], rj = centre(owner_[j]) + sj * off_[j];
+    const Eigen::Vector3d d(min_image(ri.x() - rj.x(), o_.lx), min_image(ri.y() - rj.y(), o_.ly), ri.z() - rj.z());
+    const double dist = d.norm(), h = so * rad_[c] + sj * rad_[j] - dist;
+    if (h <= 0) continue;
+    worst = std::max(worst, h / std::min(so * rad_[c], sj * rad_[j]));
+    add(c, 0.5 * h * (dist > 1e-300 ? Eigen::Vector3d(d / dist) : Eigen::Vector3d::UnitZ()));
+  }
+  if (ob < P_)   // the plate and the top, for a platelet that can turn into them
+    for (std::size_t c = first(ob); c < first(ob) + m_; ++c) {
+      const double z = xo.z() + so * off_[c].z(), r = so * rad_[c];
+      if (z < r) {
+        worst = std::max(worst, (r - z) / r);
+        add(c, Eigen::Vector3d(0, 0, r - z));
+      } else if (z > o_.lz - r) {
+        worst = std::max(worst, (z - o_.lz + r) / r);
+        add(c, Eigen::Vector3d(0, 0, o_.lz - r - z));
+      }
+    }
+  move_[ob] = contacts > 0 ? Eigen::Vector3d(push / contacts) : Eigen::Vector3d::Zero();
+  // The turn: half the moment over the contacts' levers, with each lever at least the
+  // platelet's own radius of gyration about p (a contact near the axis would turn it far),
+  // and at most a tenth of the smallest radius at the rim.
+  if (ob < P_) {
+    const double l2 = std::max(lever2, contacts * so * so * gyration2_[ob]);
+    spin_move_[ob] = l2 > 0 ? std::clamp(0.5 * moment / l2, -max_turn_, max_turn_) : 0.0;
+  }
+  return worst;
+}
+
+// Every object by its move plus a share of its previous move (a heavy-ball step, reset when
+// the largest overlap grows); then each centre clamped to its range.
+void Densifier::step(double worst) {
+  const bool restart = worst > last_worst_;
+  last_worst_ = worst;
+  const double beta = restart ? 0.0 : 0.7;
+  for (int ob = 0; ob < nobj_; ++ob) {
+    Eigen::Vector3d& x = centre(ob);
+    vel_[ob] = beta * vel_[ob] + move_[ob];
+    const double zwant = x.z() + vel_[ob].z();
+    x += vel_[ob];
+    x.x() = wrap(x.x(), o_.lx);
+    x.y() = wrap(x.y(), o_.ly);
+    x.z() = ob < P_ ? std::clamp(x.z(), o_.zlo[ob], o_.zhi[ob]) : std::clamp(x.z(), o_.sphere_zlo, o_.sphere_zhi);
+    if (x.z() != zwant) vel_[ob].z() = 0;   // stopped by its clamp
+    if (ob < P_) {
+      spin_vel_[ob] = beta * spin_vel_[ob] + spin_move_[ob];
+      if (spin_vel_[ob] != 0) {
+        spin_[ob] += spin_vel_[ob];
+        set_spin(ob);
+      }
+    }
+  }
+}
+
+// One sweep at scale s: the largest overlap ratio, and when `apply` every object moved.
+double Densifier::sweep(double s, bool apply) {
+  if (!list_valid(s)) build_list(s);
+  double worst = 0;
 #pragma omp parallel for schedule(dynamic, 64) reduction(max : worst)
-    for (int ob = 0; ob < nobj; ++ob) {
-      Eigen::Vector3d push = Eigen::Vector3d::Zero();
-      double moment = 0, lever2 = 0;
-      int contacts = 0;
-      const Eigen::Vector3d& xo = centre(ob);
-      const double so = scale_of(ob, s);
-      auto add = [&](std::size_t c, const Eigen::Vector3d& f) {
-        push += f;
-        ++contacts;
-        if (ob < P) {
-          const Eigen::Vector3d l = so * off[c];
-          moment += l.cross(f).dot(axis[ob]);
-          lever2 += (l - axis[ob] * axis[ob].dot(l)).squaredNorm();
-        }
-      };
-      for (std::size_t k = list_start[ob]; k < list_start[ob + 1]; ++k) {
-        const auto [c, j] = list[k];
-        const double sj = scale_of(owner[j], s);
-        const Eigen::Vector3d ri = xo + so * off[c], rj = centre(owner[j]) + sj * off[j];
-        const Eigen::Vector3d d(min_image(ri.x() - rj.x(), o.lx), min_image(ri.y() - rj.y(), o.ly), ri.z() - rj.z());
-        const double dist = d.norm(), h = so * rad[c] + sj * rad[j] - dist;
-        if (h <= 0) continue;
-        worst = std::max(worst, h / std::min(so * rad[c], sj * rad[j]));
-        add(c, 0.5 * h * (dist > 1e-300 ? Eigen::Vector3d(d / dist) : Eigen::Vector3d::UnitZ()));
-      }
-      if (ob < P)   // the plate and the top, for a platelet that can turn into them
-        for (std::size_t c = first(ob); c < first(ob) + m; ++c) {
-          const double z = xo.z() + so * off[c].z(), r = so * rad[c];
-          if (z < r) {
-            worst = std::max(worst, (r - z) / r);
-            add(c, Eigen::Vector3d(0, 0, r - z));
-          } else if (z > o.lz - r) {
-            worst = std::max(worst, (z - o.lz + r) / r);
-            add(c, Eigen::Vector3d(0, 0, o.lz - r - z));
-          }
-        }
-      move[ob] = contacts > 0 ? Eigen::Vector3d(push / contacts) : Eigen::Vector3d::Zero();
-      // The turn: half the moment over the contacts' levers, with each lever at least the
-      // platelet's own radius of gyration about p (a contact near the axis would turn it
-      // far), and at most a tenth of the smallest radius at the rim.
-      if (ob < P) {
-        const double l2 = std::max(lever2, contacts * so * so * gyration2[ob]);
-        spin_move[ob] = l2 > 0 ? std::clamp(0.5 * moment / l2, -max_turn, max_turn) : 0.0;
-      }
-    }
-    if (apply) {
-      const bool restart = worst > last_worst;
-      last_worst = worst;
-      const double beta = restart ? 0.0 : 0.7;
-      for (int ob = 0; ob < nobj; ++ob) {
-        Eigen::Vector3d& x = centre(ob);
-        vel[ob] = beta * vel[ob] + move[ob];
-        const double zwant = x.z() + vel[ob].z();
-        x += vel[ob];
-        x.x() = wrap(x.x(), o.lx);
-        x.y() = wrap(x.y(), o.ly);
-        x.z() = ob < P ? std::clamp(x.z(), o.zlo[ob], o.zhi[ob]) : std::clamp(x.z(), o.sphere_zlo, o.sphere_zhi);
-        if (x.z() != zwant) vel[ob].z() = 0;   // stopped by its clamp
-        if (ob < P) {
-          spin_vel[ob] = beta * spin_vel[ob] + spin_move[ob];
-          if (spin_vel[ob] != 0) {
-            spin[ob] += spin_vel[ob];
-            set_spin(ob);
-          }
-        }
-      }
-    }
-    return worst;
-  };
+  for (int ob = 0; ob < nobj_; ++ob) worst = std::max(worst, push_of(ob, s));
+  if (apply) step(worst);
+  return worst;
+}
 
+[[noreturn]] void Densifier::stalled(const char* why, double s, const DensifyReport& rep) const {
+  char msg[400];
+  std::snprintf(msg, sizeof msg,
+                "filament: densification stalled at %.1f %% of full size (%s; overlaps up to %.3g radii after %lld "
+                "sweeps): these filling fractions do not pack with these shapes and orientations; lower "
+                "phi_platelets or phi_spheres, or raise filament.densify_iterations",
+                100 * s, why, worst_, rep.iterations);
+  throw ConfigError(msg);
+}
+
+// Sweeps at scale s until the largest overlap is below tol; returns the sweeps it took, or
+// -1 when 200 sweeps have not lowered it by 1 % (the pushes balance: a local jam).
+long long Densifier::relax(double s, double tol, long long max_iterations, DensifyReport& rep) {
+  long long sweeps = 0, best_at = 0;
+  double best = 1e300;
+  while ((worst_ = sweep(s, true)) >= tol) {
+    ++sweeps;
+    if (++rep.iterations >= max_iterations) stalled("filament.densify_iterations reached", s, rep);
+    if (worst_ < 0.99 * best) {
+      best = worst_;
+      best_at = sweeps;
+    } else if (sweeps - best_at > 200) {
+      return -1;
+    }
+  }
+  return sweeps;
+}
+
+DensifyReport Densifier::run(double s0, double tol, long long max_iterations, bool log) {
   DensifyReport rep;
   rep.start_scale = s0;
   // A growth step moves an object's outermost particle by growth x its reach; keeping that
   // below a tenth of the smallest radius keeps new overlaps shallow, so no two platelets
   // grow through each other (their pushes would cancel).
-  const double gmax = std::min(0.05, 0.1 * rmin_all / (o.platelets_full_size ? o.sphere_radius : reach_all));
-  double s = std::min(1.0, s0), growth = gmax, worst = 0;
-  auto stalled = [&](const char* why) {
-    char msg[400];
-    std::snprintf(msg, sizeof msg,
-                  "filament: densification stalled at %.1f %% of full size (%s; overlaps up to %.3g radii after %lld "
-                  "sweeps): these filling fractions do not pack with these shapes and orientations; lower "
-                  "phi_platelets or phi_spheres, or raise filament.densify_iterations",
-                  100 * s, why, worst, rep.iterations);
-    throw ConfigError(msg);
-  };
+  const double gmax = std::min(0.05, 0.1 * rmin_all_ / (o_.platelets_full_size ? o_.sphere_radius : reach_all_));
+  double s = std::min(1.0, s0), growth = gmax;
   for (;;) {
-    long long sweeps = 0, best_at = 0;
-    double best = 1e300;
-    bool stuck = false;
-    while ((worst = sweep(s, true)) >= tol) {
-      ++sweeps;
-      if (++rep.iterations >= max_iterations) stalled("filament.densify_iterations reached");
-      if (worst < 0.99 * best) {
-        best = worst;
-        best_at = sweeps;
-      } else if (sweeps - best_at > 200) {
-        stuck = true;   // the pushes balance: a local jam
-        break;
-      }
-    }
-    if (stuck) {
+    const long long sweeps = relax(s, tol, max_iterations, rep);
+    if (sweeps < 0) {
       // Step back (every object shrinks about its centre, which relieves every overlap)
       // and grow again in smaller steps.
       growth *= 0.5;
-      if (growth < 1e-4) stalled("no smaller growth step relaxes it");
+      if (growth < 1e-4) stalled("no smaller growth step relaxes it", s, rep);
       s = std::max(0.5 * s0, s / (1 + 4 * growth));
       ++rep.backoffs;
       continue;
@@ -306,7 +362,7 @@ DensifyReport densify(DensifyObjects& o, double s0, double tol, long long max_it
     ++rep.stages;
     if (log && (rep.stages % 10 == 0 || s >= 1))
       std::fprintf(stderr, "drydem: densify: %5.1f %% of full size, %lld sweeps, overlap %.3g R\n", 100 * s,
-                   rep.iterations, worst);
+                   rep.iterations, worst_);
     if (s >= 1) break;
     // Grow faster while the packing relaxes at once, slower where it resists.
     growth = sweeps > 100 ? 0.5 * growth : sweeps < 10 ? std::min(gmax, 1.5 * growth) : growth;
@@ -314,7 +370,15 @@ DensifyReport densify(DensifyObjects& o, double s0, double tol, long long max_it
   }
   rep.max_overlap = sweep(1.0, false);
   // The spins found, into the orientations: R <- R(p, spin) R keeps p = R e_x.
-  for (int b = 0; b < P; ++b) o.rot[b] = Eigen::AngleAxisd(spin[b], axis[b]).toRotationMatrix() * o.rot[b];
+  for (int b = 0; b < P_; ++b) o_.rot[b] = Eigen::AngleAxisd(spin_[b], axis_[b]).toRotationMatrix() * o_.rot[b];
+  return rep;
+}
+
+}  // namespace
+
+DensifyReport densify(DensifyObjects& o, double s0, double tol, long long max_iterations, bool log) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DensifyReport rep = Densifier(o).run(s0, tol, max_iterations, log);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
 }

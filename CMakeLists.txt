@@ -73,6 +73,17 @@ set(DRYDEM_DEFS DRYDEM_REAL_IS_$<IF:$<STREQUAL:${DRYDEM_PRECISION},float>,FLOAT,
 if(NOT DRYDEM_OFFLOAD STREQUAL "OFF")
   list(APPEND DRYDEM_DEFS DRYDEM_OFFLOAD=1)
 endif()
+# Every host access to a device array's stale host copy throws (device_array.hpp): on in debug
+# builds and on the X86 emulated device, whose tests are the host-equals-device check in CI.
+if(CMAKE_BUILD_TYPE STREQUAL "Debug" OR DRYDEM_OFFLOAD STREQUAL "X86")
+  set(_check_default ON)
+else()
+  set(_check_default OFF)
+endif()
+option(DRYDEM_CHECK_HOST_COPIES "Throw on a host access to a device array's stale host copy" ${_check_default})
+if(DRYDEM_CHECK_HOST_COPIES)
+  list(APPEND DRYDEM_DEFS DRYDEM_CHECK_HOST_COPIES=1)
+endif()
 
 # Shared vocabulary of host and kernels: includes, definitions, the OpenMP link flags.
 add_library(drydem_core INTERFACE)
@@ -108,6 +119,7 @@ add_library(drydem_host STATIC
   host/diagnostics.cpp
   host/start_config.cpp
   host/densify.cpp
+  host/cell_list.cpp
   host/checkpoint.cpp
   host/folder_lock.cpp
   host/engine.cpp

@@ -71,38 +71,34 @@ double DryingDiagnostics::bottom_surface(std::vector<double> bottoms) {
 }
 
 void DryingDiagnostics::measure(Engine& e, std::vector<Eigen::Vector3d>& p, double& height, double& bottom) {
-  auto& st = e.store();
-  // Both: a reorder permutes every field on the device, radius included.
-  st.z.pull();
-  st.radius.pull();
+  // Both in the store's current order: a reorder permutes every field, radius included.
+  const std::vector<double> z = e.particle_field(ParticleField::z), r = e.particle_field(ParticleField::radius);
   std::vector<double> tops(e.size()), bottoms(e.size());
   for (Index i = 0; i < e.size(); ++i) {
-    tops[i] = double(st.z[i]) + double(st.radius[i]);
-    bottoms[i] = double(st.z[i]) - double(st.radius[i]);
+    tops[i] = z[i] + r[i];
+    bottoms[i] = z[i] - r[i];
   }
   bottom = bottom_surface(std::move(bottoms));
   height = top_surface(std::move(tops)) - bottom;
   p.clear();
   if (e.body_count() == 0) return;
-  auto& b = e.bodies();
-  b.qw.pull(); b.qx.pull(); b.qy.pull(); b.qz.pull();
-  for (Index k = 0; k < e.body_count(); ++k) p.push_back(orientation_vector(b.qw[k], b.qx[k], b.qy[k], b.qz[k]));
+  const std::vector<double> qw = e.body_field(BodyField::qw), qx = e.body_field(BodyField::qx),
+                            qy = e.body_field(BodyField::qy), qz = e.body_field(BodyField::qz);
+  for (Index k = 0; k < e.body_count(); ++k) p.push_back(orientation_vector(qw[k], qx[k], qy[k], qz[k]));
 }
 
 DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume) : bins_(bins) {
-  auto& st = e.store();
-  st.radius.pull();
-  st.body.pull();
+  const std::vector<double> r = e.particle_field(ParticleField::radius);
+  const std::vector<BodyId> body = e.particle_bodies();
   for (Index i = 0; i < e.size(); ++i)
-    if (st.body[i] < 0) solid_volume_ += sphere_volume(double(st.radius[i]));
+    if (body[i] < 0) solid_volume_ += sphere_volume(r[i]);
   solid_volume_ += e.body_count() * platelet_volume;
   area_ = e.config().lx * e.config().ly;
   std::vector<Eigen::Vector3d> p;
   measure(e, p, h0_, bottom0_);
-  auto& b = e.bodies();
-  if (e.body_count() > 0) b.z.pull();
+  const std::vector<double> bz = e.body_field(BodyField::z);
   for (Index k = 0; k < e.body_count(); ++k) {
-    bin_.push_back(std::clamp(int((b.z[k] - bottom0_) / (h0_ / bins_)), 0, bins_ - 1));
+    bin_.push_back(std::clamp(int((bz[k] - bottom0_) / (h0_ / bins_)), 0, bins_ - 1));
     theta0_.push_back(polar_angle_deg(p[k]));
   }
 }

@@ -320,49 +320,17 @@ void Engine::rebuild() {
   Real zlo_r = 0, zhi_r = 0;
   z_range(pv, &zlo_r, &zhi_r);
   const double zlo = zlo_r, zhi = zhi_r;
-  const double cell = 2 * rmax_ + extra_cut_ + cfg_.skin;
-  CellGrid g;
-  if (cfg_.periodic) {
-    g.nx = std::max<Index>(1, Index(cfg_.lx / cell));
-    g.ny = std::max<Index>(1, Index(cfg_.ly / cell));
-    g.cx = Real(cfg_.lx / g.nx);
-    g.cy = Real(cfg_.ly / g.ny);
-  } else {
-    g.nx = g.ny = 1;
-    g.cx = g.cy = Real(std::numeric_limits<float>::max());
-  }
-  // Open top: particles flung far up must not blow up the grid, so the number of layers is
-  // capped and the layers grow instead (a cell may be larger than the cutoff, never smaller).
-  const double range = zhi - zlo;
-  const double layers = std::floor(range / cell) + 1;
-  const double max_layers = std::max(1.0, 4.0 * n / std::max<double>(1, double(g.nx) * g.ny) + 16);
-  g.nz = Index(std::min(layers, max_layers));
-  g.cz = Real(std::max(cell, range / g.nz * (1 + 1e-9)));
-  g.zlo = Real(zlo);
-  grid_ = g;
-  const Index nc = g.cells();
-  if (cell_count_.size() < static_cast<std::size_t>(nc)) {
-    cell_count_.assign(nc, 0);
-    cursor_.assign(nc, 0);
-    cell_start_.assign(static_cast<std::size_t>(nc) + 1, 0);
-  }
-  if (cell_.size() != static_cast<std::size_t>(n)) {
-    cell_.assign(n, 0);
-    order_.assign(n, 0);
-  }
-  cell_sort(pv, g, cell_.device(), cell_count_.device(), cell_start_.device(), cursor_.device(),
-            order_.device(), block_sums_.device(), kScanBlocks);
-  store_.reorder(order_.device());
+  cells_.sort(pv, cell_grid_for(2 * rmax_ + extra_cut_ + cfg_.skin, zlo, zhi, n, cfg_.periodic, cfg_.lx, cfg_.ly));
+  store_.reorder(cells_.order());
   // The current list becomes the old one (indices before the reorder).
   std::swap(nl_, nl_old_);
   if (nl_.max_nb() < nl_old_.max_nb() || nl_.n() != n) nl_.allocate(n, std::max(nl_old_.max_nb(), Index(cfg_.max_neighbors)));
   for (;;) {
-    const Index need = neighbor_build(store_.view(), g, box_, cell_start_.device(), nl_.view(),
-                                      Real(cfg_.skin), Real(extra_cut_));
+    const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.skin), Real(extra_cut_));
     if (need <= nl_.max_nb()) break;
     nl_.allocate(n, need + need / 4 + 4);   // overflow: grow and build again
   }
-  carry_history(nl_.view(), nl_old_.view(), order_.device());
+  carry_history(nl_.view(), nl_old_.view(), cells_.order());
   if (feat_.bodies) update_members();
   ++rebuilds_;
 }
@@ -660,6 +628,28 @@ Snapshot Engine::snapshot() {
   return s;
 }
 
+std::vector<double> Engine::particle_field(ParticleField f) {
+  DeviceArray<Real>* const all[] = {&store_.x,  &store_.y,  &store_.z,  &store_.vx, &store_.vy,
+                                    &store_.vz, &store_.wx, &store_.wy, &store_.wz, &store_.fx,
+                                    &store_.fy, &store_.fz, &store_.radius};
+  DeviceArray<Real>& a = *all[static_cast<int>(f)];
+  a.pull();
+  return std::vector<double>(a.host(), a.host() + store_.size());
+}
+
+std::vector<BodyId> Engine::particle_bodies() {
+  store_.body.pull();
+  return std::vector<BodyId>(store_.body.host(), store_.body.host() + store_.size());
+}
+
+std::vector<double> Engine::body_field(BodyField f) {
+  DeviceArray<Real>* const all[] = {&bodies_.x, &bodies_.y, &bodies_.z, &bodies_.qw, &bodies_.qx, &bodies_.qy, &bodies_.qz};
+  DeviceArray<Real>& a = *all[static_cast<int>(f)];
+  if (bodies_.size() == 0) return {};
+  a.pull();
+  return std::vector<double>(a.host(), a.host() + bodies_.size());
+}
+
 namespace {
 template <class T>
 void put_array(Blob& b, DeviceArray<T>& a) {
@@ -672,7 +662,7 @@ void get_array(BlobReader& r, DeviceArray<T>& a, const char* what) {
   std::vector<T> v;
   r.get(v);
   if (v.size() != a.size()) throw CheckpointError(std::string("checkpoint: the size of ") + what + " differs from this run's");
-  std::copy(v.begin(), v.end(), a.host());
+  std::copy(v.begin(), v.end(), a.host_for_overwrite());
   a.push();
 }
 }  // namespace
@@ -734,7 +724,7 @@ std::size_t Engine::device_bytes() const {
   auto nlb = [](const NeighborList& l) {
     return l.nbr.bytes() + l.count.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
   };
-  return store_.bytes() + nlb(nl_) + nlb(nl_old_) + cell_.bytes() * 2 + cell_count_.bytes() * 3;
+  return store_.bytes() + nlb(nl_) + nlb(nl_old_) + cells_.bytes();
 }
 
 }  // namespace drydem

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include "cell_list.hpp"
 #include "checkpoint.hpp"
 #include "config.hpp"
 #include "kernels.hpp"
@@ -48,6 +49,10 @@ const char* dt_bound_name(DtBound b);
 enum class Stage : int { Drift = 0, Rebuild, Pairs, Bodies, Kick, Count };
 const char* stage_name(Stage s);
 using StageSeconds = std::array<double, static_cast<int>(Stage::Count)>;
+
+// The fields host code may ask the engine for (Engine::particle_field, body_field).
+enum class ParticleField { x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, radius };
+enum class BodyField { x, y, z, qw, qx, qy, qz };
 
 // A host copy of the particle state sorted by id, for output and tests.
 struct Snapshot {
@@ -105,7 +110,14 @@ class Engine {
   bool half_list() const { return nl_.half; }
   double cutoff_extra() const { return extra_cut_; }
   double min_radius() const { return rmin_; }
-  // Sum of spring lengths over all slots and the plate (history checks in tests).
+  // Host copies of named fields in the store's current order (a neighbour rebuild permutes it),
+  // pulled from the device: with snapshot(), the way host code reads the state. The engine is
+  // the only code that moves data between host and device.
+  std::vector<double> particle_field(ParticleField f);
+  std::vector<BodyId> particle_bodies();
+  std::vector<double> body_field(BodyField f);
+  // The stores themselves, for white-box tests (which pull what they read: the host copies are
+  // checked, device_array.hpp).
   ParticleStore& store() { return store_; }
   BodyStore& bodies() { return bodies_; }
   Index body_count() const { return bodies_.size(); }
@@ -141,8 +153,8 @@ class Engine {
   BodyStore bodies_;
   DeviceArray<Index> body_key_, body_count_, body_cursor_;
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)
-  CellGrid grid_;
-  DeviceArray<Index> cell_, cell_count_, cell_start_, cursor_, order_, block_sums_;
+  CellList cells_;
+  DeviceArray<Index> block_sums_;   // the body map's scan scratch
   double rmin_ = 0, rmax_ = 0, mmin_ = 0, extra_cut_ = 0, front_start_ = 0;
   double time_ = 0, dt_ = 0;
   long long steps_ = 0, rebuilds_ = 0, bonds_broken_ = 0;

@@ -78,12 +78,13 @@ void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Inde
   }
 }
 
-void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count, Index* cell_start,
-               Index* cursor, Index* order, Index* bs, Index nb) {
+void cell_sort(ParticleView p, CellListView cl) {
   const Index n = p.n;
+  const CellGrid g = cl.grid;
+  Index* cell = cl.cell;
   DRYDEM_FOR(firstprivate(p, g, cell))
   for (Index i = 0; i < n; ++i) cell[i] = cell_of(g, p.x[i], p.y[i], p.z[i]);
-  bin_sort(cell, p.id, n, g.cells(), cell_count, cell_start, cursor, order, bs, nb);
+  bin_sort(cell, p.id, n, g.cells(), cl.count, cl.start, cl.cursor, cl.order, cl.block_sums, cl.nblocks);
 }
 
 void body_keys(ParticleView p, Index nbodies, Index* key) {

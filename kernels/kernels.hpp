@@ -32,11 +32,23 @@ constexpr std::uint8_t kFlagBond = 2;         // binder bond intact
 constexpr std::uint8_t kFlagBondBroken = 4;   // binder bond broken (no new bond while the pair is listed)
 constexpr std::uint8_t kFlagBondDecided = 8;  // the pair was both dried: a bond formed then or never
 
-// cell_sort: count, exclusive scan, scatter. Fills cell (per particle), cell_count,
-// cell_start (size cells + 1) and order (sorted position -> particle), ordered by cell
-// and, inside a cell, by particle id so the result does not depend on thread timing.
-void cell_sort(ParticleView p, CellGrid g, Index* cell, Index* cell_count,
-               Index* cell_start, Index* cursor, Index* order, Index* block_sums, Index nblocks);
+// The cell list's device arrays (owned by the host's CellList, host/cell_list.hpp): per
+// particle its cell; per cell its count, its first sorted slot (cells + 1 entries) and the
+// scatter's cursor; order maps a sorted slot to its particle; block_sums is the scan's scratch.
+struct CellListView {
+  CellGrid grid;
+  Index* cell = nullptr;
+  Index* count = nullptr;
+  Index* start = nullptr;
+  Index* cursor = nullptr;
+  Index* order = nullptr;
+  Index* block_sums = nullptr;
+  Index nblocks = 0;
+};
+
+// cell_sort: count, exclusive scan, scatter. Fills the cell list, ordered by cell and, inside
+// a cell, by particle id so the result does not depend on thread timing.
+void cell_sort(ParticleView p, CellListView cl);
 // The three passes on any integer key in [0, nbins): order lists the entries bin by bin,
 // by id inside each of the first nsorted bins (all by default); start has nbins + 1 entries.
 void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
@@ -54,8 +66,7 @@ void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index
 // neighbor_build: particles already reordered by cell. Stores x0 for the skin check.
 // nl.half keeps only neighbours of larger index.
 // Returns the largest neighbour count (> max_nb means overflow: grow and rebuild).
-Index neighbor_build(ParticleView p, CellGrid g, Box box,
-                     const Index* cell_start, NeighborView nl, Real skin, Real extra_cut);
+Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut);
 // Lowest and highest particle centre (the z extent of the cell grid).
 void z_range(ParticleView p, Real* lo, Real* hi);
 // Carries tangential springs and bridge flags from the old list (old particle indices)

@@ -19,9 +19,10 @@ inline bool offset_used(Index off, Index ncell) {
 
 }  // namespace
 
-Index neighbor_build(ParticleView p, CellGrid g, Box box, const Index* cell_start,
-                     NeighborView nl, Real skin, Real extra_cut) {
+Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut) {
   const Index n = p.n;
+  const CellGrid g = cl.grid;
+  const Index* cell_start = cl.start;
   Index maxc = 0;
   DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, g, box, cell_start, nl))
   for (Index i = 0; i < n; ++i) {

@@ -1,6 +1,7 @@
 // Backend tier: the device has memory of its own on offload builds (X86 emulated device in
 // CI), so a kernel's result reaches the host only through an explicit pull.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <numeric>
 #include "commands.hpp"
 #include "drydem/offload.hpp"
@@ -31,17 +32,39 @@ TEST(Backends, KernelResultsReachTheHostOnlyThroughAPull) {
   }
   src.push();
   perm.push();
-  gather_real(src.device(), dst.device(), perm.device(), n);
+  gather_real(src.device_read(), dst.device(), perm.device_read(), n);
   if (separate_device_memory()) {
     // The host copy is untouched until it is pulled: a kernel that wrote through a host
-    // pointer, or a missing map, would show here.
-    EXPECT_EQ(dst[0], Real(-1));
-    EXPECT_NE(src.device(), src.host());
+    // pointer, or a missing map, would show here. The array knows it is stale.
+    EXPECT_EQ(dst.host_for_overwrite()[0], Real(-1));
+    EXPECT_TRUE(dst.host_stale());
+    EXPECT_FALSE(src.host_stale());   // only read by the kernel
+    EXPECT_NE(src.device_read(), src.host());
   } else {
-    EXPECT_EQ(src.device(), src.host());
+    EXPECT_FALSE(dst.host_stale());   // one buffer: never stale
+    EXPECT_EQ(src.device_read(), src.host());
   }
   dst.pull();
   for (Index i = 0; i < n; ++i) ASSERT_EQ(dst[i], Real(n - 1 - i));
+}
+
+TEST(Backends, AHostReadOfAStaleCopyThrowsWhereTheDeviceHasItsOwnMemory) {
+  if (!separate_device_memory() || !kCheckHostCopies) GTEST_SKIP() << "host and device share the buffer, or unchecked";
+  DeviceArray<Real> a(8, Real(1)), b(8, Real(0));
+  DeviceArray<Index> perm(8);
+  perm.push();
+  gather_real(a.device_read(), b.device(), perm.device_read(), 8);
+  EXPECT_THROW((void)b[0], std::logic_error);
+  const DeviceArray<Real>& cb = b;
+  EXPECT_THROW((void)cb.host(), std::logic_error);
+  b.pull();
+  EXPECT_EQ(b[0], Real(1));   // perm is all zeros: b[i] = a[0]
+  // A write needs the current copy too (a push would carry the stale rest to the device).
+  (void)b.device();
+  EXPECT_THROW(b[3] = Real(2), std::logic_error);
+  std::fill(b.host_for_overwrite(), b.host_for_overwrite() + 8, Real(3));
+  b.push();
+  EXPECT_EQ(b[3], Real(3));
 }
 
 TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
@@ -53,7 +76,10 @@ TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
   Engine e(c, s);
   for (int i = 0; i < 10; ++i) e.step();
   // Free fall under velocity Verlet is exact: z = z0 - g t^2 / 2.
-  if (separate_device_memory()) EXPECT_EQ(double(e.store().z[0]), 5e-6);   // host copy stale until pulled
+  if (separate_device_memory()) {   // the host copy is stale until pulled
+    EXPECT_TRUE(e.store().z.host_stale());
+    EXPECT_EQ(double(e.store().z.host_for_overwrite()[0]), 5e-6);
+  }
   const Snapshot q = e.snapshot();
   const double t = 1e-5;
   EXPECT_NEAR(q.z[0], 5e-6 - 0.5 * 9.81 * t * t, sizeof(Real) == 8 ? 1e-15 : 2e-12);
@@ -65,7 +91,7 @@ TEST(Backends, ScanMatchesASerialPrefixSum) {
   DeviceArray<Index> in(n), out(n + 1), bs(nb);
   for (Index i = 0; i < n; ++i) in[i] = (i * 7919) % 13;
   in.push();
-  exclusive_scan(in.device(), out.device(), n, bs.device(), nb);
+  exclusive_scan(in.device_read(), out.device(), n, bs.device(), nb);
   out.pull();
   Index acc = 0;
   for (Index i = 0; i < n; ++i) {

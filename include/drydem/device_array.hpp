@@ -5,12 +5,26 @@
 // host backend the device address is the host address and push/pull do nothing.
 // The pragmas live in kernels/device_memory.cpp, the one file compiled for the device
 // that does the mapping, so host files need no offload flags.
+//
+// Where the device has memory of its own, the array knows whether its host copy is current:
+// handing out the device address (to a kernel, a view or a gather, which may write through
+// it) makes the host copy stale, and pull(), push() and assign() make the two equal again.
+// With DRYDEM_CHECK_HOST_COPIES (debug builds and the X86 emulated device, see
+// CMakeLists.txt) every host access to a stale copy throws std::logic_error, so code that
+// forgets a pull fails in the tests instead of reading old values.
 #pragma once
 #include <cstddef>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
 namespace drydem {
+
+#if defined(DRYDEM_CHECK_HOST_COPIES)
+inline constexpr bool kCheckHostCopies = true;
+#else
+inline constexpr bool kCheckHostCopies = false;
+#endif
 
 // kernels/device_memory.cpp
 void* device_map(void* host, std::size_t bytes);      // enter data map(to), returns device address
@@ -36,26 +50,54 @@ class DeviceArray {
     map();
   }
   std::size_t size() const { return host_.size(); }
-  T* host() { return host_.data(); }
-  const T* host() const { return host_.data(); }
-  T& operator[](std::size_t i) { return host_[i]; }
-  const T& operator[](std::size_t i) const { return host_[i]; }
-  std::vector<T>& host_vector() { return host_; }
-  // The address kernels use.
-  T* device() const { return dev_; }
+  // The host copy (checked: see above).
+  T* host() { check_host(); return host_.data(); }
+  const T* host() const { check_host(); return host_.data(); }
+  T& operator[](std::size_t i) { check_host(); return host_[i]; }
+  const T& operator[](std::size_t i) const { check_host(); return host_[i]; }
+  const std::vector<T>& host_vector() const { check_host(); return host_; }
+  // The host buffer, to be overwritten whole and then pushed (not checked: what it held does
+  // not matter).
+  T* host_for_overwrite() { return host_.data(); }
+  // The address kernels use. The host copy is stale from here until the next pull or push.
+  T* device() const {
+    stale_ = separate();
+    return dev_;
+  }
+  // The address for a kernel that only reads the array: the host copy stays current.
+  const T* device_read() const { return dev_; }
+  // Whether a kernel may have changed the device copy since the host copy was last made equal.
+  bool host_stale() const { return stale_; }
 
   // host -> device
-  void push() { if (!host_.empty()) device_push(host_.data(), bytes()); }
+  void push() {
+    if (!host_.empty()) device_push(host_.data(), bytes());
+    stale_ = false;
+  }
   // device -> host
-  void pull() { if (!host_.empty()) device_pull(host_.data(), bytes()); }
+  void pull() {
+    if (!host_.empty()) device_pull(host_.data(), bytes());
+    stale_ = false;
+  }
   void swap(DeviceArray& o) noexcept {
     host_.swap(o.host_);
     std::swap(dev_, o.dev_);
+    std::swap(stale_, o.stale_);
   }
   std::size_t bytes() const { return host_.size() * sizeof(T); }
 
  private:
-  void map() { dev_ = host_.empty() ? nullptr : static_cast<T*>(device_map(host_.data(), bytes())); }
+  void map() {
+    dev_ = host_.empty() ? nullptr : static_cast<T*>(device_map(host_.data(), bytes()));
+    stale_ = false;
+  }
+  bool separate() const { return dev_ != nullptr && static_cast<const void*>(dev_) != static_cast<const void*>(host_.data()); }
+  void check_host() const {
+    if constexpr (kCheckHostCopies)
+      if (stale_)
+        throw std::logic_error("DeviceArray: host access to a copy that a kernel may have changed on the device "
+                               "since the last pull (pull it first, or use host_for_overwrite)");
+  }
   void release() {
     if (!host_.empty() && dev_) device_unmap(host_.data(), bytes());
     host_.clear();
@@ -65,6 +107,7 @@ class DeviceArray {
 
   std::vector<T> host_;
   T* dev_ = nullptr;
+  mutable bool stale_ = false;
 };
 
 }  // namespace drydem

@@ -402,7 +402,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
 void Engine::compute_forces() {
   const StepParams s = evaluation_params();
   predict_current(store_.view());   // and the damping sees the velocity itself
-  pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s);
+  pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s, &half_buffers_);
   bonds_broken_ += pair_.bonds_broken / 2;
   if (feat_.bodies) rigid_reduce(feat_, store_.view(), bodies_.view(), s);
 }
@@ -504,7 +504,7 @@ void Engine::step() {
     lap(Stage::Rebuild);
   }
   const StepParams s1 = step_params();   // the front at the new time
-  pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s1);
+  pair_ = pair_forces(feat_, store_.view(), nl_.view(), box_, cp_, s1, &half_buffers_);
   bonds_broken_ += pair_.bonds_broken / 2;
   lap(Stage::Pairs);
   if (feat_.bodies) {

@@ -150,6 +150,7 @@ class Engine {
   Box box_;
   ParticleStore store_;
   NeighborList nl_, nl_old_;
+  std::vector<Real> half_buffers_;   // a half list's per-thread force buffers (pair_forces)
   BodyStore bodies_;
   DeviceArray<Index> body_key_, body_count_, body_cursor_;
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)

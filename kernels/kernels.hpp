@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <utility>
+#include <vector>
 #include "drydem/params.hpp"
 #include "drydem/store.hpp"
 #include "cell_grid.hpp"
@@ -88,8 +89,10 @@ struct PairOut {
   Index bonds_broken = 0;       // binder bonds that broke in this evaluation (from both sides)
   Real bond_length_min = kNoBondLength;  // min over intact bonds of L / min(R_i, R_j) (the step bound)
 };
+// A half list (host backend) needs half_buffers: the caller's per-thread force buffers, grown
+// here as needed (7 x n x threads values); a full list does not use them.
 PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c,
-                    StepParams s);
+                    StepParams s, std::vector<Real>* half_buffers = nullptr);
 
 // integrate: velocity Verlet. kick_drift does the first half kick and the drift (wrapping
 // into the periodic box) and returns the largest squared displacement since the last

@@ -3,10 +3,12 @@
 // Device (and host, by choice): one thread per DEM particle over its full neighbour list;
 // forces and torques accumulate in registers and are written once (no atomics).
 // Host only: a half list (each pair once) with per-thread force buffers summed at the end,
-// about half the work on a CPU. Both traversals call the same per-pair function, which calls
-// the evaluators in contact_*.hpp; which terms run is fixed at compile time per variant.
+// about half the work on a CPU. Both run the one traversal, particle_pairs, which differs only
+// in what a pair gives its other particle; it calls the per-pair function, which calls the
+// evaluators in contact_*.hpp. Which terms run is fixed at compile time per variant.
 #include <omp.h>
 #include <cmath>
+#include <stdexcept>
 #include <vector>
 #include "contact_binder.hpp"
 #include "contact_bridge.hpp"
@@ -242,30 +244,52 @@ DRYDEM_INLINE PairTerm wall_term(const ParticleView& p, Index i, const Particle&
   return out;
 }
 
-template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
-PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s) {
-  const Index n = p.n;
+// The tallies of one evaluation, each reduced over the particles.
+struct Tally {
   Real hmax = 0, lmin = kNoBondLength;
   Index contacts = 0, bonds = 0, broken = 0;
-  DRYDEM_FOR_REDUCE((reduction(max : hmax) reduction(min : lmin) reduction(+ : contacts, bonds, broken)),
-                    (hmax, lmin, contacts, bonds, broken), firstprivate(p, nl, box, c, s))
-  for (Index i = 0; i < n; ++i) {
-    const Particle a = load(p, i, s.front_z);
-    Vec3 F{0, 0, 0}, T{0, 0, 0};
-    Real L = 0;
-    const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
-    for (Index k = 0; k < cnt; ++k) {
-      const Index slot = k * n + i;
-      const PairTerm t = pair_term<kFriction, kRolling, kBridges, kBinder>(p, nl, slot, i, nl.nbr[slot], a, box, c, s);
-      add_to_i(t, F, T, L, hmax);
-      if (t.ratio > Real(0)) ++contacts;
-      if (kBinder) { bonds += t.bond; broken += t.broke; lmin = t.bond_L < lmin ? t.bond_L : lmin; }
+};
+
+// A full list's pair: nothing goes to j, which sees the pair from its own side.
+struct NoReaction {
+  static constexpr Index kSides = 1;        // a pair is listed at both particles
+  static constexpr bool kSkipZero = false;
+  DRYDEM_INLINE void operator()(Index, const PairTerm&) const {}
+};
+
+// The one neighbour traversal of both lists: particle i's listed pairs, then the plate, into
+// its force F, torque T and rolling limit L and the tallies. `react` receives each pair term
+// for the other particle j: nothing for a full list, the reaction into a buffer for a half
+// list (whose pairs are listed once, so its counts take each pair twice and a pair with no
+// force or torque is skipped).
+template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder, class React>
+DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl, Index i, const Box& box,
+                                  const ContactParams& c, const StepParams& s, const React& react, Vec3& F,
+                                  Vec3& T, Real& L, Real& hmax, Real& lmin, Index& contacts, Index& bonds,
+                                  Index& broken) {
+  const Index n = p.n;
+  const Particle a = load(p, i, s.front_z);
+  const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+  for (Index k = 0; k < cnt; ++k) {
+    const Index slot = k * n + i;
+    const Index j = nl.nbr[slot];
+    const PairTerm t = pair_term<kFriction, kRolling, kBridges, kBinder>(p, nl, slot, i, j, a, box, c, s);
+    if (kBinder) {
+      bonds += React::kSides * t.bond;
+      broken += React::kSides * t.broke;
+      lmin = t.bond_L < lmin ? t.bond_L : lmin;
     }
-    if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
-    p.fx[i] = F.x; p.fy[i] = F.y; p.fz[i] = F.z;
-    p.tx[i] = T.x; p.ty[i] = T.y; p.tz[i] = T.z;
-    p.roll[i] = L;
+    if (React::kSkipZero && t.f.x == 0 && t.f.y == 0 && t.f.z == 0 && t.roll == 0 &&
+        !(kBinder && (t.ti.x != 0 || t.ti.y != 0 || t.ti.z != 0 || t.tj.x != 0 || t.tj.y != 0 || t.tj.z != 0)))
+      continue;
+    add_to_i(t, F, T, L, hmax);
+    react(j, t);
+    if (t.ratio > Real(0)) contacts += React::kSides;
   }
+  if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
+}
+
+PairOut pair_out(Real hmax, Real lmin, Index contacts, Index bonds, Index broken) {
   PairOut out;
   out.max_overlap_ratio = hmax;
   out.contacts = contacts;
@@ -275,20 +299,51 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
   return out;
 }
 
-#if !defined(DRYDEM_OFFLOAD)
-// Host half list: pair (i, j) is stored once, at the smaller index. Each thread adds its
-// pairs into its own buffer (7 values a particle: force, torque, rolling limit); the buffers
-// are summed in a fixed order, so the result depends only on the thread count.
-std::vector<Real>& half_buffers() {
-  static std::vector<Real> buf;
-  return buf;
+// Full list, on the device and the host: one thread per particle, its sums in registers,
+// written once.
+template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
+PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s, std::vector<Real>*) {
+  const Index n = p.n;
+  Real hmax = 0, lmin = kNoBondLength;
+  Index contacts = 0, bonds = 0, broken = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : hmax) reduction(min : lmin) reduction(+ : contacts, bonds, broken)),
+                    (hmax, lmin, contacts, bonds, broken), firstprivate(p, nl, box, c, s))
+  for (Index i = 0; i < n; ++i) {
+    Vec3 F{0, 0, 0}, T{0, 0, 0};
+    Real L = 0;
+    particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder>(p, nl, i, box, c, s, NoReaction{}, F, T, L, hmax,
+                                                                   lmin, contacts, bonds, broken);
+    p.fx[i] = F.x; p.fy[i] = F.y; p.fz[i] = F.z;
+    p.tx[i] = T.x; p.ty[i] = T.y; p.tz[i] = T.z;
+    p.roll[i] = L;
+  }
+  return pair_out(hmax, lmin, contacts, bonds, broken);
 }
 
+#if !defined(DRYDEM_OFFLOAD)
+// A half list's pair: the reaction on j (-f, its own torque, the shared rolling limit) into
+// this thread's buffer, 7 values a particle.
+struct BufferReaction {
+  static constexpr Index kSides = 2;        // a pair is listed once
+  static constexpr bool kSkipZero = true;
+  Real* b;
+  void operator()(Index j, const PairTerm& q) const {
+    Real* bj = b + 7 * static_cast<std::size_t>(j);
+    bj[0] -= q.f.x; bj[1] -= q.f.y; bj[2] -= q.f.z;
+    bj[3] += q.tj.x; bj[4] += q.tj.y; bj[5] += q.tj.z;
+    bj[6] += q.roll;
+  }
+};
+
+// Host half list: pair (i, j) is stored once, at the smaller index. Each thread adds its
+// pairs into its own buffer (the engine's, `buf`); the buffers are summed in a fixed order,
+// so the result depends only on the thread count.
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
-PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s) {
+PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
+                         std::vector<Real>* half_buffers) {
   const Index n = p.n;
   const int nt = omp_get_max_threads();
-  std::vector<Real>& buf = half_buffers();
+  std::vector<Real>& buf = *half_buffers;
   const std::size_t stride = 7 * static_cast<std::size_t>(n);
   if (buf.size() < stride * nt) buf.resize(stride * nt);
   Real hmax = 0, lmin = kNoBondLength;
@@ -301,29 +356,14 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
     used = omp_get_num_threads();
     Real* b = buf.data() + stride * t;
     for (std::size_t k = 0; k < stride; ++k) b[k] = 0;
+    const BufferReaction react{b};
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (Index i = 0; i < n; ++i) {
-      const Particle a = load(p, i, s.front_z);
       Vec3 F{0, 0, 0}, T{0, 0, 0};
       Real L = 0;
-      const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
-      for (Index k = 0; k < cnt; ++k) {
-        const Index slot = k * n + i;
-        const Index j = nl.nbr[slot];
-        const PairTerm q = pair_term<kFriction, kRolling, kBridges, kBinder>(p, nl, slot, i, j, a, box, c, s);
-        if (kBinder) { bonds += 2 * q.bond; broken += 2 * q.broke; lmin = q.bond_L < lmin ? q.bond_L : lmin; }
-        if (q.f.x == 0 && q.f.y == 0 && q.f.z == 0 && q.roll == 0 &&
-            !(kBinder && (q.ti.x != 0 || q.ti.y != 0 || q.ti.z != 0 || q.tj.x != 0 || q.tj.y != 0 || q.tj.z != 0)))
-          continue;
-        add_to_i(q, F, T, L, hmax);
-        Real* bj = b + 7 * static_cast<std::size_t>(j);
-        bj[0] -= q.f.x; bj[1] -= q.f.y; bj[2] -= q.f.z;
-        bj[3] += q.tj.x; bj[4] += q.tj.y; bj[5] += q.tj.z;
-        bj[6] += q.roll;
-        if (q.ratio > Real(0)) contacts += 2;
-      }
-      if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
+      particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder>(p, nl, i, box, c, s, react, F, T, L, hmax, lmin,
+                                                                     contacts, bonds, broken);
       Real* bi = b + 7 * static_cast<std::size_t>(i);
       bi[0] += F.x; bi[1] += F.y; bi[2] += F.z;
       bi[3] += T.x; bi[4] += T.y; bi[5] += T.z;
@@ -341,17 +381,11 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
       p.roll[i] = v[6];
     }
   }
-  PairOut out;
-  out.max_overlap_ratio = hmax;
-  out.contacts = contacts;
-  out.bonds = bonds;
-  out.bonds_broken = broken;
-  out.bond_length_min = lmin;
-  return out;
+  return pair_out(hmax, lmin, contacts, bonds, broken);
 }
 #endif
 
-using PairFn = PairOut (*)(ParticleView, NeighborView, Box, ContactParams, StepParams);
+using PairFn = PairOut (*)(ParticleView, NeighborView, Box, ContactParams, StepParams, std::vector<Real>*);
 
 template <int kMask, bool kHalf>
 constexpr PairFn variant() {
@@ -371,11 +405,13 @@ constexpr std::array<PairFn, sizeof...(M)> table(std::integer_sequence<int, M...
 
 bool half_list_supported() { return !kOffload; }
 
-PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s) {
+PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
+                    std::vector<Real>* half_buffers) {
   static constexpr auto full = table<false>(std::make_integer_sequence<int, 32>{});
   static constexpr auto half = table<true>(std::make_integer_sequence<int, 32>{});
   const int mask = (f.friction ? 1 : 0) | (f.rolling ? 2 : 0) | (f.bridges ? 4 : 0) | (f.wall ? 8 : 0) | (f.binder ? 16 : 0);
-  return (nl.half ? half : full)[mask](p, nl, box, c, s);
+  if (nl.half && half_buffers == nullptr) throw std::logic_error("pair_forces: a half list needs per-thread buffers");
+  return (nl.half ? half : full)[mask](p, nl, box, c, s, half_buffers);
 }
 
 }  // namespace drydem

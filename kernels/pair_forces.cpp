@@ -244,12 +244,6 @@ DRYDEM_INLINE PairTerm wall_term(const ParticleView& p, Index i, const Particle&
   return out;
 }
 
-// The tallies of one evaluation, each reduced over the particles.
-struct Tally {
-  Real hmax = 0, lmin = kNoBondLength;
-  Index contacts = 0, bonds = 0, broken = 0;
-};
-
 // A full list's pair: nothing goes to j, which sees the pair from its own side.
 struct NoReaction {
   static constexpr Index kSides = 1;        // a pair is listed at both particles

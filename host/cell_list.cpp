@@ -5,10 +5,6 @@
 
 namespace drydem {
 
-namespace {
-constexpr Index kScanBlocks = 256;   // the exclusive scan's blocks (kernels/cell_sort.cpp)
-}
-
 CellGrid cell_grid_for(double cell, double zlo, double zhi, Index n, bool periodic, double lx, double ly) {
   CellGrid g;
   if (periodic) {

@@ -8,6 +8,9 @@
 
 namespace drydem {
 
+// Blocks of the exclusive scan (kernels/cell_sort.cpp), for the cells and the body map alike.
+inline constexpr Index kScanBlocks = 256;
+
 // The grid for particles whose centres lie in [zlo, zhi], with cells at least `cell` wide.
 // Periodic x and y: whole cells across lx and ly. Otherwise one column. The open top keeps at
 // most 4 n / (nx ny) + 16 layers, which grow instead (a particle flung far up must not blow up

@@ -16,7 +16,6 @@ namespace drydem {
 namespace {
 // Front positions that mean "everything wet" / "everything dry" in either precision.
 constexpr double kFar = 1e30;
-constexpr Index kScanBlocks = 256;
 
 // The step's reductions over spheres and bodies together.
 void merge(KickOut& a, const KickOut& b) {

@@ -75,23 +75,23 @@ const std::vector<Workload>& workloads() {
 // The peer's settings: Hertz-Mindlin with rolling resistance, plate, body force, no fluid.
 drydem::Config peer_config(const std::string& data) {
   drydem::Config c;
-  c.scene_kind = "file";
-  c.scene_file = data;
-  c.lx = kBaseLx;
-  c.ly = kBaseLy;
-  c.periodic = true;
-  c.youngs_modulus = 1e7;
-  c.poisson_ratio = 0.25;
-  c.friction = 0.2;                 // rolling_friction keeps its default (on)
-  c.bridge_enabled = false;
-  c.drag = false;
-  c.gravity = true;
-  c.gx = 0; c.gy = 0; c.gz = -1e7;
-  c.wall = true;
-  c.drying = false;
-  c.dt_fixed = 5e-9;
-  c.skin = 5e-8;
-  c.progress = false;
+  c.scene.kind = "file";
+  c.scene.file = data;
+  c.box.lx = kBaseLx;
+  c.box.ly = kBaseLy;
+  c.box.periodic = true;
+  c.material.youngs_modulus = 1e7;
+  c.material.poisson_ratio = 0.25;
+  c.material.friction = 0.2;                 // rolling_friction keeps its default (on)
+  c.bridge.enabled = false;
+  c.fluid.drag = false;
+  c.gravity.enabled = true;
+  c.gravity.gx = 0; c.gravity.gy = 0; c.gravity.gz = -1e7;
+  c.wall.enabled = true;
+  c.drying.enabled = false;
+  c.time.dt = 5e-9;
+  c.neighbor.skin = 5e-8;
+  c.run.progress = false;
   return c;
 }
 
@@ -209,27 +209,27 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   r["repeats"] = repeats;
 
   drydem::Config cfg = peer_config(data);
-  cfg.tile_x = w.tile_x;
-  cfg.tile_y = w.tile_y;
-  if (w.keep > 0) cfg.max_z = cut_height(drydem::read_scene_csv(data), w.keep);
+  cfg.scene.tile_x = w.tile_x;
+  cfg.scene.tile_y = w.tile_y;
+  if (w.keep > 0) cfg.scene.max_z = cut_height(drydem::read_scene_csv(data), w.keep);
   if (w.terms == 1) {   // no friction, no rolling: the Hertz + damping variant
-    cfg.friction = 0;
-    cfg.rolling_friction = 0;
+    cfg.material.friction = 0;
+    cfg.material.rolling_friction = 0;
   } else if (w.terms == 2) {   // everything: bridges between dried (air) particles, drag
-    cfg.bridge_enabled = true;
-    cfg.medium = "air";
-    cfg.drag = true;
+    cfg.bridge.enabled = true;
+    cfg.fluid.medium = "air";
+    cfg.fluid.drag = true;
   }
   drydem::validate(cfg);
   // make_scene offsets the tiles by cfg.lx/cfg.ly: build with the base box, then give the
   // engine the tiled box.
   const drydem::Scene scene = w.composition ? composition_scene(w.composition == 2) : drydem::make_scene(cfg);
   if (w.composition) r["composition"] = {{"phi_platelets", 0.2}, {"phi_spheres", 0.3}, {"platelet_particles", 109}};
-  cfg.lx = kBaseLx * w.tile_x;
-  cfg.ly = kBaseLy * w.tile_y;
+  cfg.box.lx = kBaseLx * w.tile_x;
+  cfg.box.ly = kBaseLy * w.tile_y;
   r["tiles"] = {w.tile_x, w.tile_y};
-  r["box_m"] = {cfg.lx, cfg.ly};
-  if (cfg.max_z > 0) r["max_z_m"] = cfg.max_z;
+  r["box_m"] = {cfg.box.lx, cfg.box.ly};
+  if (cfg.scene.max_z > 0) r["max_z_m"] = cfg.scene.max_z;
 
   const auto tc = Clock::now();
   drydem::Engine eng(cfg, scene);

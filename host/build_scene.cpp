@@ -39,12 +39,12 @@ int build_scene_main(int argc, char** argv) {
   const int code = parse_config_command("drydem build-scene", "build the start configuration of a filament RVE", argc,
                                         argv, cfg, out_dir, resolved);
   if (code >= 0) return code;
-  if (cfg.threads > 0) omp_set_num_threads(cfg.threads);
+  if (cfg.run.threads > 0) omp_set_num_threads(cfg.run.threads);
   FilamentReport rep;
   Scene scene;
   std::unique_ptr<Engine> eng;
   try {
-    if (cfg.scene_kind != "filament") throw ConfigError("scene.kind: build-scene needs \"filament\"");
+    if (cfg.scene.kind != "filament") throw ConfigError("scene.kind: build-scene needs \"filament\"");
     validate(cfg);
     scene = build_filament(cfg, &rep);
     eng = std::make_unique<Engine>(cfg, scene);   // places constituents, measures overlaps
@@ -68,9 +68,9 @@ int build_scene_main(int argc, char** argv) {
                         {"growth_stages", rep.densify.stages},
                         {"sweeps", rep.densify.iterations},
                         {"max_overlap_ratio", rep.densify.max_overlap},
-                        {"tolerance", cfg.max_overlap},
+                        {"tolerance", cfg.filament.max_overlap},
                         {"seconds", rep.densify.seconds}};
-  j["seed"] = cfg.seed;
+  j["seed"] = cfg.filament.seed;
   for (std::size_t b = 0; b < rep.bins.size(); ++b) {
     const auto& br = rep.bins[b];
     j["bins"].push_back({{"bin", b + 1},

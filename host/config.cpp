@@ -174,31 +174,31 @@ void add_config_options(CLI::App& app, Config& c) {
   auto flag = [&](const char* name, bool& var, const char* help) {
     return app.add_option(name, var, help)->default_str(var ? "true" : "false");
   };
-  opt("--scene.kind", c.scene_kind, "scene source: file (CSVs of particles and bodies), lattice or filament")
+  opt("--scene.kind", c.scene.kind, "scene source: file (CSVs of particles and bodies), lattice or filament")
       ->check(CLI::IsMember({"file", "lattice", "filament"}));
-  opt("--scene.file", c.scene_file, "CSV of particles: id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius (SI)");
-  opt("--scene.bodies_file", c.bodies_file, "CSV of rigid bodies: x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz (SI)");
-  opt("--platelet.aspect_ratio", c.aspect_ratio, "platelet aspect ratio r_e = D / t")->check(kAtLeastOne);
-  opt("--platelet.layers", c.layers, "lattice layers through the platelet's thickness")->check(kAtLeastOne);
-  opt("--platelet.radius", c.platelet_radius, "DEM particle radius of the platelets, m")->check(kPositive);
-  opt("--platelet.spin", c.spin,
+  opt("--scene.file", c.scene.file, "CSV of particles: id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius (SI)");
+  opt("--scene.bodies_file", c.scene.bodies_file, "CSV of rigid bodies: x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz (SI)");
+  opt("--platelet.aspect_ratio", c.platelet.aspect_ratio, "platelet aspect ratio r_e = D / t")->check(kAtLeastOne);
+  opt("--platelet.layers", c.platelet.layers, "lattice layers through the platelet's thickness")->check(kAtLeastOne);
+  opt("--platelet.radius", c.platelet.radius, "DEM particle radius of the platelets, m")->check(kPositive);
+  opt("--platelet.spin", c.platelet.spin,
       "the start's turn of each platelet about its p: uniform (random), flat (normal as close to z as p allows) "
       "or xz (normal as close to y: the disc in the x-z plane as far as p allows)")
       ->check(CLI::IsMember({"uniform", "flat", "xz"}));
-  opt("--platelet.shape_file", c.shape_file, "CSV of body-frame offsets x,y,z,radius (replaces the disc)");
-  opt("--scene.tile_x", c.tile_x, "copies of a periodic file scene along x")->check(kAtLeastOne);
-  opt("--scene.tile_y", c.tile_y, "copies of a periodic file scene along y")->check(kAtLeastOne);
-  opt("--scene.max_z", c.max_z, "keep only particles with z below this, m (0: all)")->check(kNonNegative);
-  opt("--scene.lattice_nx", c.lattice_nx, "lattice spheres along x")->check(kAtLeastOne);
-  opt("--scene.lattice_ny", c.lattice_ny, "lattice spheres along y")->check(kAtLeastOne);
-  opt("--scene.lattice_nz", c.lattice_nz, "lattice layers along z")->check(kAtLeastOne);
-  opt("--scene.lattice_spacing", c.lattice_spacing, "lattice spacing, m")->check(kPositive);
-  opt("--scene.lattice_radius", c.lattice_radius, "sphere radius, m")->check(kPositive);
-  opt("--scene.lattice_z0", c.lattice_z0, "height of the lowest layer, m")->check(kFinite);
-  opt("--scene.lattice_jitter", c.lattice_jitter, "random offset, fraction of the spacing")->check(kFraction);
-  opt("--scene.lattice_speed", c.lattice_speed, "random initial velocity scale, m/s")->check(kNonNegative);
-  opt("--filament.lz", c.lz, "RVE height (filament diameter), m")->check(kPositive);
-  opt("--filament.bins", c.bins, "bins along z with their own target orientation tensor")->check(kAtLeastOne);
+  opt("--platelet.shape_file", c.platelet.shape_file, "CSV of body-frame offsets x,y,z,radius (replaces the disc)");
+  opt("--scene.tile_x", c.scene.tile_x, "copies of a periodic file scene along x")->check(kAtLeastOne);
+  opt("--scene.tile_y", c.scene.tile_y, "copies of a periodic file scene along y")->check(kAtLeastOne);
+  opt("--scene.max_z", c.scene.max_z, "keep only particles with z below this, m (0: all)")->check(kNonNegative);
+  opt("--scene.lattice_nx", c.scene.lattice_nx, "lattice spheres along x")->check(kAtLeastOne);
+  opt("--scene.lattice_ny", c.scene.lattice_ny, "lattice spheres along y")->check(kAtLeastOne);
+  opt("--scene.lattice_nz", c.scene.lattice_nz, "lattice layers along z")->check(kAtLeastOne);
+  opt("--scene.lattice_spacing", c.scene.lattice_spacing, "lattice spacing, m")->check(kPositive);
+  opt("--scene.lattice_radius", c.scene.lattice_radius, "sphere radius, m")->check(kPositive);
+  opt("--scene.lattice_z0", c.scene.lattice_z0, "height of the lowest layer, m")->check(kFinite);
+  opt("--scene.lattice_jitter", c.scene.lattice_jitter, "random offset, fraction of the spacing")->check(kFraction);
+  opt("--scene.lattice_speed", c.scene.lattice_speed, "random initial velocity scale, m/s")->check(kNonNegative);
+  opt("--filament.lz", c.filament.lz, "RVE height (filament diameter), m")->check(kPositive);
+  opt("--filament.bins", c.filament.bins, "bins along z with their own target orientation tensor")->check(kAtLeastOne);
   // Unset, the targets are computed per bin (bin_targets); the help shows the rule and its
   // values for the default bins, from the same function.
   const std::vector<Eigen::Matrix3d> targets = bin_targets(Config{});
@@ -211,7 +211,7 @@ void add_config_options(CLI::App& app, Config& c) {
     }
     return v;
   };
-  const std::string nb = std::to_string(Config{}.bins);
+  const std::string nb = std::to_string(Config{}.filament.bins);
   const std::string per_bin = "target orientation tensor entry per bin, from the plate up (1 or filament.bins values)";
   const std::string rule_xx = "0.6 + 0.25 t for bin b = 0 ... bins-1, t = |2b/(bins-1) - 1|: 1 at the outer bins, 0 at the centre";
   struct Target {
@@ -220,10 +220,10 @@ void add_config_options(CLI::App& app, Config& c) {
     int i, j;
     std::string rule;
   };
-  for (const Target& t : {Target{"--filament.a_xx", &c.a_xx, 0, 0, rule_xx}, Target{"--filament.a_yy", &c.a_yy, 1, 1, ""},
-                          Target{"--filament.a_zz", &c.a_zz, 2, 2, "1 - a_xx - a_yy, for trace 1"},
-                          Target{"--filament.a_xy", &c.a_xy, 0, 1, ""}, Target{"--filament.a_xz", &c.a_xz, 0, 2, ""},
-                          Target{"--filament.a_yz", &c.a_yz, 1, 2, ""}}) {
+  for (const Target& t : {Target{"--filament.a_xx", &c.filament.a_xx, 0, 0, rule_xx}, Target{"--filament.a_yy", &c.filament.a_yy, 1, 1, ""},
+                          Target{"--filament.a_zz", &c.filament.a_zz, 2, 2, "1 - a_xx - a_yy, for trace 1"},
+                          Target{"--filament.a_xy", &c.filament.a_xy, 0, 1, ""}, Target{"--filament.a_xz", &c.filament.a_xz, 0, 2, ""},
+                          Target{"--filament.a_yz", &c.filament.a_yz, 1, 2, ""}}) {
     const std::string values = computed(t.i, t.j);
     std::string help = per_bin + "; default: ";
     if (t.rule.empty())   // the same in every bin
@@ -232,120 +232,120 @@ void add_config_options(CLI::App& app, Config& c) {
       help += "computed from the bin, " + t.rule + " (= " + values + " for the default " + nb + " bins)";
     app.add_option(t.key, *t.vec, help)->delimiter(',')->check(kFinite);
   }
-  opt("--filament.phi_platelets", c.phi_platelets, "platelet volume fraction")->check(kFraction);
-  opt("--filament.phi_spheres", c.phi_spheres, "sphere volume fraction")->check(kFraction);
-  opt("--filament.sphere_radius", c.sphere_radius, "sphere radius, m")->check(kPositive);
-  opt("--filament.seed", c.seed, "random seed of the fit and the placement");
-  opt("--filament.max_attempts", c.max_attempts, "random tries to place one platelet")->check(kAtLeastOne);
-  opt("--filament.max_overlap", c.max_overlap, "densification: largest overlap left, fraction of the smaller radius")
+  opt("--filament.phi_platelets", c.filament.phi_platelets, "platelet volume fraction")->check(kFraction);
+  opt("--filament.phi_spheres", c.filament.phi_spheres, "sphere volume fraction")->check(kFraction);
+  opt("--filament.sphere_radius", c.filament.sphere_radius, "sphere radius, m")->check(kPositive);
+  opt("--filament.seed", c.filament.seed, "random seed of the fit and the placement");
+  opt("--filament.max_attempts", c.filament.max_attempts, "random tries to place one platelet")->check(kAtLeastOne);
+  opt("--filament.max_overlap", c.filament.max_overlap, "densification: largest overlap left, fraction of the smaller radius")
       ->check(number_check("in [1e-6, 0.5]", [](double v) { return v >= 1e-6 && v <= 0.5; }));
-  opt("--filament.densify_iterations", c.densify_iterations, "densification: relaxation sweeps before it gives up")
+  opt("--filament.densify_iterations", c.filament.densify_iterations, "densification: relaxation sweeps before it gives up")
       ->check(kAtLeastOne);
-  opt("--box.lx", c.lx, "periodic box length along x, m")->check(kPositive);
-  opt("--box.ly", c.ly, "periodic box length along y, m")->check(kPositive);
-  flag("--box.periodic", c.periodic, "periodic in x and y");
-  opt("--material.density", c.density, "particle density, kg/m^3")->check(kPositive);
-  opt("--material.youngs_modulus", c.youngs_modulus, "Young's modulus E, Pa")->check(kPositive);
-  opt("--material.poisson_ratio", c.poisson_ratio, "Poisson's ratio nu")->check(kPoisson);
-  opt("--material.contact_viscosity", c.contact_viscosity, "normal contact viscosity eta_eff, Pa s")->check(kNonNegative);
-  opt("--material.friction", c.friction, "Coulomb sliding friction coefficient mu")->check(kNonNegative);
-  opt("--material.rolling_friction", c.rolling_friction, "rolling friction lever arm mu_roll, m")->check(kNonNegative);
-  flag("--bridge.enabled", c.bridge_enabled, "Richefeu liquid bridges between dried particles");
-  opt("--bridge.volume", c.bridge_volume, "liquid bridge volume V_b, m^3")->check(kNonNegative);
-  opt("--bridge.surface_tension", c.surface_tension, "liquid-vapour surface tension gamma, N/m")->check(kNonNegative);
-  opt("--bridge.contact_angle", c.contact_angle, "contact angle theta_s, rad")
+  opt("--box.lx", c.box.lx, "periodic box length along x, m")->check(kPositive);
+  opt("--box.ly", c.box.ly, "periodic box length along y, m")->check(kPositive);
+  flag("--box.periodic", c.box.periodic, "periodic in x and y");
+  opt("--material.density", c.material.density, "particle density, kg/m^3")->check(kPositive);
+  opt("--material.youngs_modulus", c.material.youngs_modulus, "Young's modulus E, Pa")->check(kPositive);
+  opt("--material.poisson_ratio", c.material.poisson_ratio, "Poisson's ratio nu")->check(kPoisson);
+  opt("--material.contact_viscosity", c.material.contact_viscosity, "normal contact viscosity eta_eff, Pa s")->check(kNonNegative);
+  opt("--material.friction", c.material.friction, "Coulomb sliding friction coefficient mu")->check(kNonNegative);
+  opt("--material.rolling_friction", c.material.rolling_friction, "rolling friction lever arm mu_roll, m")->check(kNonNegative);
+  flag("--bridge.enabled", c.bridge.enabled, "Richefeu liquid bridges between dried particles");
+  opt("--bridge.volume", c.bridge.volume, "liquid bridge volume V_b, m^3")->check(kNonNegative);
+  opt("--bridge.surface_tension", c.bridge.surface_tension, "liquid-vapour surface tension gamma, N/m")->check(kNonNegative);
+  opt("--bridge.contact_angle", c.bridge.contact_angle, "contact angle theta_s, rad")
       ->check(number_check("in [0, pi/2]", [](double v) { return v >= 0 && v <= 1.5707963267948966; }));
-  flag("--bridge.needs_contact", c.bridge_needs_contact, "a bridge forms only at contact (else: the printed law, no history)");
-  opt("--bridge.pairs", c.bridge_pairs,
+  flag("--bridge.needs_contact", c.bridge.needs_contact, "a bridge forms only at contact (else: the printed law, no history)");
+  opt("--bridge.pairs", c.bridge.pairs,
       "which pairs a bridge joins: both_dried (both above the front) or one_dried (at least one)")
       ->check(CLI::IsMember({"both_dried", "one_dried"}));
-  flag("--binder.enabled", c.binder_enabled, "binder bonds between dried particles (docs/model.md section 12)");
-  opt("--binder.forms", c.binder_forms,
+  flag("--binder.enabled", c.binder.enabled, "binder bonds between dried particles (docs/model.md section 12)");
+  opt("--binder.forms", c.binder.forms,
       "when a bond forms: at_drying (at the step the later particle of a pair dries) or on_approach (any time both are dried)")
       ->check(CLI::IsMember({"at_drying", "on_approach"}));
-  opt("--binder.reach", c.binder_reach, "a bond forms where the gap between the surfaces is below this, m")->check(kNonNegative);
-  opt("--binder.mass_fraction", c.binder_mass_fraction, "binder mass per solid mass (sets the bond radius)")->check(kFraction);
-  opt("--binder.density", c.binder_density, "binder density, kg/m^3")->check(kPositive);
-  opt("--binder.bonds_per_particle", c.binder_bonds_per_particle, "bonds one particle's binder is shared among")
+  opt("--binder.reach", c.binder.reach, "a bond forms where the gap between the surfaces is below this, m")->check(kNonNegative);
+  opt("--binder.mass_fraction", c.binder.mass_fraction, "binder mass per solid mass (sets the bond radius)")->check(kFraction);
+  opt("--binder.density", c.binder.density, "binder density, kg/m^3")->check(kPositive);
+  opt("--binder.bonds_per_particle", c.binder.bonds_per_particle, "bonds one particle's binder is shared among")
       ->check(kAtLeastOne);
-  opt("--binder.bond_radius_ratio", c.binder_bond_radius_ratio,
+  opt("--binder.bond_radius_ratio", c.binder.bond_radius_ratio,
       "bond radius / smaller particle radius (0: from binder.mass_fraction)")->check(kFraction);
-  opt("--binder.youngs_modulus", c.binder_youngs_modulus, "bond modulus E_b, Pa")->check(kPositive);
-  opt("--binder.poisson_ratio", c.binder_poisson_ratio, "bond Poisson's ratio nu_b")->check(kPoisson);
-  opt("--binder.tensile_strength", c.binder_tensile_strength, "a bond breaks beyond this normal stress, Pa")->check(kPositive);
-  opt("--binder.shear_strength", c.binder_shear_strength, "a bond breaks beyond this shear stress, Pa")->check(kPositive);
-  flag("--fluid.drag", c.drag, "Stokes drag of the background fluid");
-  opt("--fluid.viscosity_water", c.viscosity_water, "drag viscosity below the drying front, Pa s")->check(kNonNegative);
-  opt("--fluid.viscosity_air", c.viscosity_air, "drag viscosity above the drying front, Pa s")->check(kNonNegative);
-  opt("--fluid.medium", c.medium, "medium everywhere when drying is off: water or air")
+  opt("--binder.youngs_modulus", c.binder.youngs_modulus, "bond modulus E_b, Pa")->check(kPositive);
+  opt("--binder.poisson_ratio", c.binder.poisson_ratio, "bond Poisson's ratio nu_b")->check(kPoisson);
+  opt("--binder.tensile_strength", c.binder.tensile_strength, "a bond breaks beyond this normal stress, Pa")->check(kPositive);
+  opt("--binder.shear_strength", c.binder.shear_strength, "a bond breaks beyond this shear stress, Pa")->check(kPositive);
+  flag("--fluid.drag", c.fluid.drag, "Stokes drag of the background fluid");
+  opt("--fluid.viscosity_water", c.fluid.viscosity_water, "drag viscosity below the drying front, Pa s")->check(kNonNegative);
+  opt("--fluid.viscosity_air", c.fluid.viscosity_air, "drag viscosity above the drying front, Pa s")->check(kNonNegative);
+  opt("--fluid.medium", c.fluid.medium, "medium everywhere when drying is off: water or air")
       ->check(CLI::IsMember({"water", "air"}));
-  flag("--gravity.enabled", c.gravity, "gravity");
-  opt("--gravity.gx", c.gx, "gravity x, m/s^2")->check(kFinite);
-  opt("--gravity.gy", c.gy, "gravity y, m/s^2")->check(kFinite);
-  opt("--gravity.gz", c.gz, "gravity z, m/s^2")->check(kFinite);
-  flag("--wall.enabled", c.wall, "printing plate at z = 0");
-  flag("--drying.enabled", c.drying, "drying front moving down from the top");
-  opt("--drying.front_speed", c.front_speed, "drying front speed, m/s")->check(kNonNegative);
-  opt("--drying.front_start", c.front_start, "front height at t = 0, m (negative: top of the particles)")->check(kFinite);
-  opt("--time.dt", c.dt_fixed, "fixed time step, s (0: adaptive)")->check(kNonNegative);
-  opt("--time.safety", c.safety, "adaptive step as a fraction of the contact period")
+  flag("--gravity.enabled", c.gravity.enabled, "gravity");
+  opt("--gravity.gx", c.gravity.gx, "gravity x, m/s^2")->check(kFinite);
+  opt("--gravity.gy", c.gravity.gy, "gravity y, m/s^2")->check(kFinite);
+  opt("--gravity.gz", c.gravity.gz, "gravity z, m/s^2")->check(kFinite);
+  flag("--wall.enabled", c.wall.enabled, "printing plate at z = 0");
+  flag("--drying.enabled", c.drying.enabled, "drying front moving down from the top");
+  opt("--drying.front_speed", c.drying.front_speed, "drying front speed, m/s")->check(kNonNegative);
+  opt("--drying.front_start", c.drying.front_start, "front height at t = 0, m (negative: top of the particles)")->check(kFinite);
+  opt("--time.dt", c.time.dt, "fixed time step, s (0: adaptive)")->check(kNonNegative);
+  opt("--time.safety", c.time.safety, "adaptive step as a fraction of the contact period")
       ->check(number_check("in (0, 1]", [](double v) { return v > 0 && v <= 1; }));
-  opt("--time.dt_max", c.dt_max, "ceiling of the adaptive step, s")->check(kPositive);
-  flag("--time.paper_rule", c.paper_rule, "include the paper's dt = sqrt(min R / |a_max|)");
-  opt("--neighbor.skin", c.skin, "Verlet skin, m")->check(kPositive);
-  opt("--neighbor.max_neighbors", c.max_neighbors, "initial neighbour slots per particle")->check(kAtLeastOne);
-  opt("--neighbor.list", c.neighbor_list, "neighbour list: full, half (host backend only) or auto (half on the host)")
+  opt("--time.dt_max", c.time.dt_max, "ceiling of the adaptive step, s")->check(kPositive);
+  flag("--time.paper_rule", c.time.paper_rule, "include the paper's dt = sqrt(min R / |a_max|)");
+  opt("--neighbor.skin", c.neighbor.skin, "Verlet skin, m")->check(kPositive);
+  opt("--neighbor.max_neighbors", c.neighbor.max_neighbors, "initial neighbour slots per particle")->check(kAtLeastOne);
+  opt("--neighbor.list", c.neighbor.list, "neighbour list: full, half (host backend only) or auto (half on the host)")
       ->check(CLI::IsMember({"auto", "full", "half"}));
-  opt("--run.max_time", c.max_time, "simulated time to run, s")->check(kPositive);
-  opt("--run.max_steps", c.max_steps, "step limit (0: none)")->check(kNonNegative);
-  opt("--run.stop_speed", c.stop_speed,
+  opt("--run.max_time", c.run.max_time, "simulated time to run, s")->check(kPositive);
+  opt("--run.max_steps", c.run.max_steps, "step limit (0: none)")->check(kNonNegative);
+  opt("--run.stop_speed", c.run.stop_speed,
       "stop when the fastest particle stays below this speed for run.stop_hold, m/s (0: run to max_time)")
       ->check(kNonNegative);
-  opt("--run.stop_hold", c.stop_hold, "how long the speed must stay below run.stop_speed, s")->check(kNonNegative);
-  opt("--run.threads", c.threads, "OpenMP threads (0: default; at most 1024)")
+  opt("--run.stop_hold", c.run.stop_hold, "how long the speed must stay below run.stop_speed, s")->check(kNonNegative);
+  opt("--run.threads", c.run.threads, "OpenMP threads (0: default; at most 1024)")
       ->check(number_check("in [0, 1024]", [](double v) { return v >= 0 && v <= 1024; }));
-  flag("--run.progress", c.progress, "progress line when stderr is a terminal");
-  opt("--run.checkpoint_interval", c.checkpoint_interval,
+  flag("--run.progress", c.run.progress, "progress line when stderr is a terminal");
+  opt("--run.checkpoint_interval", c.run.checkpoint_interval,
       "wall-clock seconds between checkpoints (DIR/checkpoint.bin); 0: only on SIGINT/SIGTERM")
       ->check(kNonNegative);
-  opt("--output.frame_interval", c.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);
-  opt("--output.series_interval", c.series_interval, "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
-  opt("--output.compression", c.compression, "gzip level (with shuffle) of run.h5's chunked datasets, 0 to 9 (0: none)")
+  opt("--output.frame_interval", c.output.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);
+  opt("--output.series_interval", c.output.series_interval, "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
+  opt("--output.compression", c.output.compression, "gzip level (with shuffle) of run.h5's chunked datasets, 0 to 9 (0: none)")
       ->check(number_check("an integer in [0, 9]", [](double v) { return v >= 0 && v <= 9 && v == std::floor(v); }));
 }
 
 void validate(const Config& c) {
-  if (c.scene_kind == "file" && c.scene_file.empty() && c.bodies_file.empty())
+  if (c.scene.kind == "file" && c.scene.file.empty() && c.scene.bodies_file.empty())
     throw ConfigError("scene.file: required when scene.kind = \"file\" (or give scene.bodies_file)");
-  if (c.scene_kind != "file" && (c.tile_x != 1 || c.tile_y != 1))
+  if (c.scene.kind != "file" && (c.scene.tile_x != 1 || c.scene.tile_y != 1))
     throw ConfigError("scene.tile_x/tile_y: only a file scene can be tiled");
-  if (c.scene_kind == "lattice" &&
-      double(c.lattice_nx) * double(c.lattice_ny) * double(c.lattice_nz) > 2147483647.0)
-    throw ConfigError("scene.lattice_nx/ny/nz: " + std::to_string(c.lattice_nx) + " x " + std::to_string(c.lattice_ny) +
-                      " x " + std::to_string(c.lattice_nz) + " spheres, more than the 2^31 - 1 a scene may hold");
-  if (c.scene_kind == "lattice") {
-    if (2 * c.lattice_radius > c.lattice_spacing * 1.5)
+  if (c.scene.kind == "lattice" &&
+      double(c.scene.lattice_nx) * double(c.scene.lattice_ny) * double(c.scene.lattice_nz) > 2147483647.0)
+    throw ConfigError("scene.lattice_nx/ny/nz: " + std::to_string(c.scene.lattice_nx) + " x " + std::to_string(c.scene.lattice_ny) +
+                      " x " + std::to_string(c.scene.lattice_nz) + " spheres, more than the 2^31 - 1 a scene may hold");
+  if (c.scene.kind == "lattice") {
+    if (2 * c.scene.lattice_radius > c.scene.lattice_spacing * 1.5)
       throw ConfigError("scene.lattice_radius: spheres of this radius overlap by more than a third at scene.lattice_spacing");
   }
-  if (c.scene_kind == "lattice" && c.periodic &&
-      (c.lattice_nx * c.lattice_spacing > c.lx * (1 + 1e-9) || c.lattice_ny * c.lattice_spacing > c.ly * (1 + 1e-9)))
+  if (c.scene.kind == "lattice" && c.box.periodic &&
+      (c.scene.lattice_nx * c.scene.lattice_spacing > c.box.lx * (1 + 1e-9) || c.scene.lattice_ny * c.scene.lattice_spacing > c.box.ly * (1 + 1e-9)))
   {
     char m[256];
     std::snprintf(m, sizeof m, "scene.lattice_nx/ny: the lattice (%.4g x %.4g m) does not fit the box (box.lx = %.4g, box.ly = %.4g m)",
-                  c.lattice_nx * c.lattice_spacing, c.lattice_ny * c.lattice_spacing, c.lx, c.ly);
+                  c.scene.lattice_nx * c.scene.lattice_spacing, c.scene.lattice_ny * c.scene.lattice_spacing, c.box.lx, c.box.ly);
     throw ConfigError(m);
   }
-  if (c.scene_kind == "filament" && c.phi_platelets + c.phi_spheres > 0.74)
-    throw ConfigError("filament.phi_platelets + filament.phi_spheres: " + std::to_string(c.phi_platelets + c.phi_spheres) +
+  if (c.scene.kind == "filament" && c.filament.phi_platelets + c.filament.phi_spheres > 0.74)
+    throw ConfigError("filament.phi_platelets + filament.phi_spheres: " + std::to_string(c.filament.phi_platelets + c.filament.phi_spheres) +
                       " is beyond what these shapes can pack (> 0.74)");
-  if (c.bridge_needs_contact && !c.bridge_enabled)
+  if (c.bridge.needs_contact && !c.bridge.enabled)
     throw ConfigError("bridge.needs_contact: set, but bridge.enabled is false");
-  if (c.binder_enabled && !c.drying && c.medium != "air")
+  if (c.binder.enabled && !c.drying.enabled && c.fluid.medium != "air")
     throw ConfigError("binder.enabled: no particle ever dries, so no bond can form (set drying.enabled, or fluid.medium = \"air\")");
-  if (c.binder_enabled && binder_radius_ratio(c) > 1)
-    throw ConfigError("binder.mass_fraction: " + number_text(c.binder_mass_fraction) + " gives bonds wider than the particles (ratio " +
+  if (c.binder.enabled && binder_radius_ratio(c) > 1)
+    throw ConfigError("binder.mass_fraction: " + number_text(c.binder.mass_fraction) + " gives bonds wider than the particles (ratio " +
                       number_text(binder_radius_ratio(c)) + " > 1); lower it or set binder.bond_radius_ratio");
-  if (c.binder_enabled && !(binder_radius_ratio(c) > 0))
+  if (c.binder.enabled && !(binder_radius_ratio(c) > 0))
     throw ConfigError("binder.mass_fraction: 0 with binder.bond_radius_ratio = 0 gives bonds of no size; set either");
 }
 
@@ -356,7 +356,7 @@ double neighbor_extra_cutoff(const Config& c, double rmax) {
   const Features f = features(c);
   double extra = f.bridges ? double(contact_params(c).d_rupt) : 0.0;
   if (f.binder)
-    extra = std::max(extra, c.binder_reach + c.binder_tensile_strength * (2 * rmax + c.binder_reach) / c.binder_youngs_modulus);
+    extra = std::max(extra, c.binder.reach + c.binder.tensile_strength * (2 * rmax + c.binder.reach) / c.binder.youngs_modulus);
   return extra;
 }
 
@@ -365,30 +365,30 @@ double neighbor_extra_cutoff(const Config& c, double rmax) {
 // by z bonds of two particles each, fills the neck between two touching spheres out to radius
 // Rb (volume pi Rb^4 / (2 R)): lambda = ((16/3) w rho_s / (rho_b z))^(1/4).
 double binder_radius_ratio(const Config& c) {
-  if (c.binder_bond_radius_ratio > 0) return c.binder_bond_radius_ratio;
-  return std::pow(16.0 / 3.0 * c.binder_mass_fraction * c.density / (c.binder_density * c.binder_bonds_per_particle), 0.25);
+  if (c.binder.bond_radius_ratio > 0) return c.binder.bond_radius_ratio;
+  return std::pow(16.0 / 3.0 * c.binder.mass_fraction * c.material.density / (c.binder.density * c.binder.bonds_per_particle), 0.25);
 }
 
 ContactParams contact_params(const Config& c) {
   ContactParams p;
-  p.E_eff = Real(c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio));
-  p.G_eff = Real(c.youngs_modulus / (2 * (1 + c.poisson_ratio)));
-  p.eta_contact = Real(c.contact_viscosity);
-  p.mu_coulomb = Real(c.friction);
-  p.mu_roll = Real(c.rolling_friction);
-  p.bridge_volume = Real(c.bridge_volume);
-  p.kappa = Real(2 * kPi * c.surface_tension * std::cos(c.contact_angle));
-  p.d_rupt = Real((1 + c.contact_angle / 2) * std::cbrt(c.bridge_volume));
-  p.bridge_needs_contact = c.bridge_needs_contact;
-  p.bridge_one_dried = c.bridge_pairs == "one_dried";
-  p.binder.E = Real(c.binder_youngs_modulus);
-  p.binder.G = Real(c.binder_youngs_modulus / (2 * (1 + c.binder_poisson_ratio)));
+  p.E_eff = Real(c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio));
+  p.G_eff = Real(c.material.youngs_modulus / (2 * (1 + c.material.poisson_ratio)));
+  p.eta_contact = Real(c.material.contact_viscosity);
+  p.mu_coulomb = Real(c.material.friction);
+  p.mu_roll = Real(c.material.rolling_friction);
+  p.bridge_volume = Real(c.bridge.volume);
+  p.kappa = Real(2 * kPi * c.bridge.surface_tension * std::cos(c.bridge.contact_angle));
+  p.d_rupt = Real((1 + c.bridge.contact_angle / 2) * std::cbrt(c.bridge.volume));
+  p.bridge_needs_contact = c.bridge.needs_contact;
+  p.bridge_one_dried = c.bridge.pairs == "one_dried";
+  p.binder.E = Real(c.binder.youngs_modulus);
+  p.binder.G = Real(c.binder.youngs_modulus / (2 * (1 + c.binder.poisson_ratio)));
   p.binder.radius_ratio = Real(binder_radius_ratio(c));
-  p.binder.reach = Real(c.binder_reach);
-  p.binder.sigma_c = Real(c.binder_tensile_strength);
-  p.binder.tau_c = Real(c.binder_shear_strength);
-  p.binder.eta = Real(c.contact_viscosity);
-  p.binder.on_approach = c.binder_forms == "on_approach";
+  p.binder.reach = Real(c.binder.reach);
+  p.binder.sigma_c = Real(c.binder.tensile_strength);
+  p.binder.tau_c = Real(c.binder.shear_strength);
+  p.binder.eta = Real(c.material.contact_viscosity);
+  p.binder.on_approach = c.binder.forms == "on_approach";
   const Features f = features(c);
   p.pair_reach = std::max(f.bridges ? p.d_rupt : Real(0), f.binder ? p.binder.reach : Real(0));
   return p;
@@ -396,15 +396,15 @@ ContactParams contact_params(const Config& c) {
 
 Features features(const Config& c) {
   Features f;
-  f.friction = c.friction > 0;
-  f.rolling = c.rolling_friction > 0;
+  f.friction = c.material.friction > 0;
+  f.rolling = c.material.rolling_friction > 0;
   // Bridges need dried particles: a drying front, or air everywhere.
-  f.bridges = c.bridge_enabled && c.bridge_volume > 0 && c.surface_tension > 0 &&
-              (c.drying || c.medium == "air");
-  f.wall = c.wall;
-  f.gravity = c.gravity && (c.gx != 0 || c.gy != 0 || c.gz != 0);
-  f.drag = c.drag;
-  f.binder = c.binder_enabled && (c.drying || c.medium == "air");
+  f.bridges = c.bridge.enabled && c.bridge.volume > 0 && c.bridge.surface_tension > 0 &&
+              (c.drying.enabled || c.fluid.medium == "air");
+  f.wall = c.wall.enabled;
+  f.gravity = c.gravity.enabled && (c.gravity.gx != 0 || c.gravity.gy != 0 || c.gravity.gz != 0);
+  f.drag = c.fluid.drag;
+  f.binder = c.binder.enabled && (c.drying.enabled || c.fluid.medium == "air");
   return f;
 }
 

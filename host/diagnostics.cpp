@@ -93,7 +93,7 @@ DryingDiagnostics::DryingDiagnostics(Engine& e, int bins, double platelet_volume
   for (Index i = 0; i < e.size(); ++i)
     if (body[i] < 0) solid_volume_ += sphere_volume(r[i]);
   solid_volume_ += e.body_count() * platelet_volume;
-  area_ = e.config().lx * e.config().ly;
+  area_ = e.config().box.lx * e.config().box.ly;
   std::vector<Eigen::Vector3d> p;
   measure(e, p, h0_, bottom0_);
   const std::vector<double> bz = e.body_field(BodyField::z);

@@ -79,12 +79,12 @@ NeighborView NeighborList::view() const {
 }
 
 Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
-  if (sc.lx > 0) cfg_.lx = sc.lx;   // a tiled scene fills a larger box
-  if (sc.ly > 0) cfg_.ly = sc.ly;
+  if (sc.lx > 0) cfg_.box.lx = sc.lx;   // a tiled scene fills a larger box
+  if (sc.ly > 0) cfg_.box.ly = sc.ly;
   feat_ = drydem::features(cfg_);
   cp_ = contact_params(cfg_);
-  box_.lx = Real(cfg_.lx); box_.ly = Real(cfg_.ly);
-  box_.periodic_x = box_.periodic_y = cfg_.periodic;
+  box_.lx = Real(cfg_.box.lx); box_.ly = Real(cfg_.box.ly);
+  box_.periodic_x = box_.periodic_y = cfg_.box.periodic;
   const Index n = count_particles(sc);
   const Index nsph = static_cast<Index>(sc.size());
   feat_.bodies = !sc.bodies.empty();
@@ -93,10 +93,10 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   if (feat_.bodies) setup_bodies(sc, nsph);
   check_bodies_fit(sc);
   ztop = std::max(ztop, bodies_top(sc));
-  mmin_ = sphere_mass(cfg_.density, rmin_);
+  mmin_ = sphere_mass(cfg_.material.density, rmin_);
   check_derived(sc);
   extra_cut_ = neighbor_extra_cutoff(cfg_, rmax_);
-  front_start_ = cfg_.front_start >= 0 ? cfg_.front_start : ztop;
+  front_start_ = cfg_.drying.front_start >= 0 ? cfg_.drying.front_start : ztop;
   check_box_and_list();
   to_device(n);
   first_evaluation();
@@ -129,7 +129,7 @@ double Engine::load_spheres(const Scene& sc) {
   double ztop = -std::numeric_limits<double>::max();
   for (Index i = 0; i < nsph; ++i) {
     const double R = sc.radius[i];
-    const double m = sphere_mass(cfg.density, R);
+    const double m = sphere_mass(cfg.material.density, R);
     store_.x[i] = Real(sc.x[i]); store_.y[i] = Real(sc.y[i]); store_.z[i] = Real(sc.z[i]);
     store_.vx[i] = Real(sc.vx[i]); store_.vy[i] = Real(sc.vy[i]); store_.vz[i] = Real(sc.vz[i]);
     store_.wx[i] = Real(sc.wx[i]); store_.wy[i] = Real(sc.wy[i]); store_.wz[i] = Real(sc.wz[i]);
@@ -138,11 +138,11 @@ double Engine::load_spheres(const Scene& sc) {
     store_.inv_inertia[i] = Real(1.0 / (0.4 * m * R * R));
     store_.id[i] = sc.id[i];
     store_.body[i] = sc.body[i];
-    if (cfg.periodic) {   // wrap into the box
-      store_.x[i] = Real(sc.x[i] - cfg.lx * std::floor(sc.x[i] / cfg.lx));
-      store_.y[i] = Real(sc.y[i] - cfg.ly * std::floor(sc.y[i] / cfg.ly));
-      if (store_.x[i] >= Real(cfg.lx)) store_.x[i] = 0;
-      if (store_.y[i] >= Real(cfg.ly)) store_.y[i] = 0;
+    if (cfg.box.periodic) {   // wrap into the box
+      store_.x[i] = Real(sc.x[i] - cfg.box.lx * std::floor(sc.x[i] / cfg.box.lx));
+      store_.y[i] = Real(sc.y[i] - cfg.box.ly * std::floor(sc.y[i] / cfg.box.ly));
+      if (store_.x[i] >= Real(cfg.box.lx)) store_.x[i] = 0;
+      if (store_.y[i] >= Real(cfg.box.ly)) store_.y[i] = 0;
     }
     rmin_ = std::min(rmin_, R);
     rmax_ = std::max(rmax_, R);
@@ -161,12 +161,12 @@ void Engine::check_bodies_fit(const Scene& sc) {
       reach = std::max(reach, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]));
       rc = std::max(rc, sh.radius[k]);
     }
-    if (cfg.periodic && 2 * reach + 2 * rc + cfg.skin > std::min(cfg.lx, cfg.ly)) {
+    if (cfg.box.periodic && 2 * reach + 2 * rc + cfg.neighbor.skin > std::min(cfg.box.lx, cfg.box.ly)) {
       char msg[400];
       std::snprintf(msg, sizeof msg,
                     "box.lx/box.ly: a body of shape %s with its neighbour skin spans more than the periodic box "
                     "(its extent %.4g m + neighbor.skin %.4g m > the smaller side %.4g m)",
-                    sh.name.c_str(), 2 * reach + 2 * rc, cfg.skin, std::min(cfg.lx, cfg.ly));
+                    sh.name.c_str(), 2 * reach + 2 * rc, cfg.neighbor.skin, std::min(cfg.box.lx, cfg.box.ly));
       throw ConfigError(msg);
     }
   }
@@ -193,19 +193,19 @@ double Engine::bodies_top(const Scene& sc) const {
 // The periodic box must hold twice the neighbour reach; a half list needs the host.
 void Engine::check_box_and_list() {
   const Config& cfg = cfg_;
-  const double reach = 2 * rmax_ + extra_cut_ + cfg.skin;
-  if (cfg.periodic && (cfg.lx < 2 * reach || cfg.ly < 2 * reach))
+  const double reach = 2 * rmax_ + extra_cut_ + cfg.neighbor.skin;
+  if (cfg.box.periodic && (cfg.box.lx < 2 * reach || cfg.box.ly < 2 * reach))
   {
     char m[256];
     std::snprintf(m, sizeof m,
                   "box.lx/box.ly: the periodic box (%.4g x %.4g m) must be at least %.4g m, twice the neighbour reach "
                   "(largest diameter + bridge rupture distance or binder reach + skin = %.4g m)",
-                  cfg.lx, cfg.ly, 2 * reach, reach);
+                  cfg.box.lx, cfg.box.ly, 2 * reach, reach);
     throw ConfigError(m);
   }
-  if (cfg.neighbor_list == "half" && !half_list_supported())
+  if (cfg.neighbor.list == "half" && !half_list_supported())
     throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
-  nl_.half = nl_old_.half = cfg.neighbor_list == "half" || (cfg.neighbor_list == "auto" && half_list_supported());
+  nl_.half = nl_old_.half = cfg.neighbor.list == "half" || (cfg.neighbor.list == "auto" && half_list_supported());
   nl_.bonds = nl_old_.bonds = feat_.binder;
 }
 
@@ -221,7 +221,7 @@ void Engine::to_device(Index n) {
     bodies_.members.assign(n, 0);
     place_constituents(feat_, store_.view(), bodies_.view(), box_, evaluation_params());
   }
-  nl_.allocate(n, cfg.max_neighbors);
+  nl_.allocate(n, cfg.neighbor.max_neighbors);
   nl_old_.allocate(n, 1);
   block_sums_.assign(kScanBlocks, 0);
 }
@@ -253,7 +253,7 @@ void Engine::first_evaluation() {
                   "is not finite in %s precision: material.density = %g kg/m^3 and the radii %g to %g m give masses "
                   "of %g to %g kg",
                   double(kick_.kinetic), double(kick_.a_max), double(kick_.v_max), sizeof(Real) == 8 ? "double" : "float",
-                  cfg.density, rmin_, rmax_, mmin_, sphere_mass(cfg.density, rmax_));
+                  cfg.material.density, rmin_, rmax_, mmin_, sphere_mass(cfg.material.density, rmax_));
     throw ConfigError(m);
   }
   choose_dt();
@@ -268,7 +268,7 @@ void Engine::check_derived(const Scene& sc) {
              std::isfinite(double(r) * double(r)));
   };
   for (const double R : {rmin_, rmax_}) {
-    const double m = sphere_mass(cfg_.density, R), I = 0.4 * m * R * R;
+    const double m = sphere_mass(cfg_.material.density, R), I = 0.4 * m * R * R;
     const double k = double(cp_.E_eff) * std::sqrt(R / 2);   // Hertz stiffness scale of two such spheres, N/m^1.5
     const char* what = bad(m) ? "mass" : bad(I) ? "moment of inertia" : bad(k) ? "Hertz stiffness" : nullptr;
     if (!what) continue;
@@ -277,18 +277,18 @@ void Engine::check_derived(const Scene& sc) {
                   "material.density = %g kg/m^3, material.youngs_modulus = %g Pa and the radius %g m give a %s "
                   "(mass %g kg, inertia %g kg m^2, stiffness %g N/m^1.5) that is not a finite, non-zero %s number "
                   "with a finite inverse",
-                  cfg_.density, cfg_.youngs_modulus, R, what, m, I, k, sizeof(Real) == 8 ? "double" : "float");
+                  cfg_.material.density, cfg_.material.youngs_modulus, R, what, m, I, k, sizeof(Real) == 8 ? "double" : "float");
     throw ConfigError(msg);
   }
   for (const auto& sh : sc.shapes)
     if (bad(sh.mass) || bad(sh.inertia[0]) || bad(sh.inertia[1]) || bad(sh.inertia[2]))
-      throw ConfigError("material.density = " + std::to_string(cfg_.density) + " kg/m^3 gives platelet shape " + sh.name +
+      throw ConfigError("material.density = " + std::to_string(cfg_.material.density) + " kg/m^3 gives platelet shape " + sh.name +
                         " a mass or inertia that is not a finite, non-zero number");
 }
 
 double Engine::front_z() const {
-  if (cfg_.drying) return std::max(0.0, front_start_ - cfg_.front_speed * time_);
-  return cfg_.medium == "air" ? -kFar : kFar;
+  if (cfg_.drying.enabled) return std::max(0.0, front_start_ - cfg_.drying.front_speed * time_);
+  return cfg_.fluid.medium == "air" ? -kFar : kFar;
 }
 
 StepParams Engine::evaluation_params() const {
@@ -304,12 +304,12 @@ StepParams Engine::step_params() const {
   StepParams s;
   s.dt = Real(dt_);
   s.front_z = Real(front_z());
-  s.gx = Real(cfg_.gx); s.gy = Real(cfg_.gy); s.gz = Real(cfg_.gz);
-  s.eta_wet = Real(cfg_.viscosity_water);
-  s.eta_dry = Real(cfg_.viscosity_air);
+  s.gx = Real(cfg_.gravity.gx); s.gy = Real(cfg_.gravity.gy); s.gz = Real(cfg_.gravity.gz);
+  s.eta_wet = Real(cfg_.fluid.viscosity_water);
+  s.eta_dry = Real(cfg_.fluid.viscosity_air);
   // Binder bonds at drying: what dried within this step lies at most this far above the front
   // (the front moved by front_speed dt, the particle by at most v_max dt).
-  s.dry_window = Real(2 * ((cfg_.drying ? cfg_.front_speed : 0.0) + double(kick_.v_max)) * dt_);
+  s.dry_window = Real(2 * ((cfg_.drying.enabled ? cfg_.drying.front_speed : 0.0) + double(kick_.v_max)) * dt_);
   return s;
 }
 
@@ -319,13 +319,13 @@ void Engine::rebuild() {
   Real zlo_r = 0, zhi_r = 0;
   z_range(pv, &zlo_r, &zhi_r);
   const double zlo = zlo_r, zhi = zhi_r;
-  cells_.sort(pv, cell_grid_for(2 * rmax_ + extra_cut_ + cfg_.skin, zlo, zhi, n, cfg_.periodic, cfg_.lx, cfg_.ly));
+  cells_.sort(pv, cell_grid_for(2 * rmax_ + extra_cut_ + cfg_.neighbor.skin, zlo, zhi, n, cfg_.box.periodic, cfg_.box.lx, cfg_.box.ly));
   store_.reorder(cells_.order());
   // The current list becomes the old one (indices before the reorder).
   std::swap(nl_, nl_old_);
-  if (nl_.max_nb() < nl_old_.max_nb() || nl_.n() != n) nl_.allocate(n, std::max(nl_old_.max_nb(), Index(cfg_.max_neighbors)));
+  if (nl_.max_nb() < nl_old_.max_nb() || nl_.n() != n) nl_.allocate(n, std::max(nl_old_.max_nb(), Index(cfg_.neighbor.max_neighbors)));
   for (;;) {
-    const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.skin), Real(extra_cut_));
+    const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.neighbor.skin), Real(extra_cut_));
     if (need <= nl_.max_nb()) break;
     nl_.allocate(n, need + need / 4 + 4);   // overflow: grow and build again
   }
@@ -352,7 +352,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
   for (auto i : sc.id) next_id = std::max<std::int64_t>(next_id, i + 1);
   Index i = first;
   double dt_drag = std::numeric_limits<double>::max();
-  const double eta = std::max(cfg_.viscosity_water, cfg_.viscosity_air);
+  const double eta = std::max(cfg_.fluid.viscosity_water, cfg_.fluid.viscosity_air);
   for (Index k = 0; k < nb; ++k) {
     const BodyInit& b = sc.bodies[k];
     const Shape& sh = sc.shapes[b.shape];
@@ -362,9 +362,9 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
     // L = R I R^T omega (lab frame).
     const Eigen::Vector3d L = R * I.asDiagonal() * (R.transpose() * Eigen::Vector3d(b.w[0], b.w[1], b.w[2]));
     bodies_.x[k] = Real(b.x); bodies_.y[k] = Real(b.y); bodies_.z[k] = Real(b.z);
-    if (cfg_.periodic) {
-      bodies_.x[k] = Real(b.x - cfg_.lx * std::floor(b.x / cfg_.lx));
-      bodies_.y[k] = Real(b.y - cfg_.ly * std::floor(b.y / cfg_.ly));
+    if (cfg_.box.periodic) {
+      bodies_.x[k] = Real(b.x - cfg_.box.lx * std::floor(b.x / cfg_.box.lx));
+      bodies_.y[k] = Real(b.y - cfg_.box.ly * std::floor(b.y / cfg_.box.ly));
     }
     bodies_.vx[k] = Real(b.v[0]); bodies_.vy[k] = Real(b.v[1]); bodies_.vz[k] = Real(b.v[2]);
     const Eigen::Quaterniond qn = q.normalized();
@@ -375,7 +375,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
     double rmax = 0, drag = 0, drag_rot = 0;
     for (std::size_t c = 0; c < sh.size(); ++c, ++i) {
       const double Rc = sh.radius[c];
-      const double m = sphere_mass(cfg_.density, Rc);
+      const double m = sphere_mass(cfg_.material.density, Rc);
       const double d2 = sh.ox[c] * sh.ox[c] + sh.oy[c] * sh.oy[c] + sh.oz[c] * sh.oz[c];
       rmax = std::max(rmax, std::sqrt(d2));
       drag += stokes_coefficient(eta, Rc);
@@ -390,7 +390,7 @@ void Engine::setup_bodies(const Scene& sc, Index first) {
     bodies_.rmax[k] = Real(rmax);
     // Drag on bodies is explicit (summed over constituents): keep the step below half the
     // translational and rotational relaxation times m / C and I_min / (sum c_i d_i^2).
-    if (cfg_.drag && drag > 0) {
+    if (cfg_.fluid.drag && drag > 0) {
       dt_drag = std::min(dt_drag, 0.5 * sh.mass / drag);
       if (drag_rot > 0) dt_drag = std::min(dt_drag, 0.5 * I.minCoeff() / drag_rot);
     }
@@ -407,15 +407,15 @@ void Engine::compute_forces() {
 }
 
 void Engine::choose_dt() {
-  if (cfg_.dt_fixed > 0) {
-    dt_ = cfg_.dt_fixed;
+  if (cfg_.time.dt > 0) {
+    dt_ = cfg_.time.dt;
     last_bound_ = DtBound::Fixed;
     // Used as given, but compared with what the adaptive step would be (reported, and
     // warned about by drydem run when it is larger).
     DtBound which = DtBound::Ceiling;
     const double a = adaptive_dt(which);
-    if (a > 0 && std::isfinite(a) && cfg_.dt_fixed / a > fixed_ratio_) {
-      fixed_ratio_ = cfg_.dt_fixed / a;
+    if (a > 0 && std::isfinite(a) && cfg_.time.dt / a > fixed_ratio_) {
+      fixed_ratio_ = cfg_.time.dt / a;
       fixed_ratio_bound_ = which;
       fixed_ratio_step_ = steps_;
     }
@@ -431,9 +431,9 @@ void Engine::choose_dt() {
 }
 
 double Engine::adaptive_dt(DtBound& which) const {
-  double best = cfg_.dt_max;
+  double best = cfg_.time.dt_max;
   which = DtBound::Ceiling;
-  if (cfg_.paper_rule && kick_.a_max > 0) {
+  if (cfg_.time.paper_rule && kick_.a_max > 0) {
     const double d = std::sqrt(rmin_ / kick_.a_max);
     if (d < best) { best = d; which = DtBound::Paper; }
   }
@@ -462,17 +462,17 @@ double Engine::adaptive_dt(DtBound& which) const {
     k += bond_step_stiffness(cp_.binder, Real(rmin_), Real(ratio * rmin_));
   }
   const double period = 2 * kPi * std::sqrt(meff / k);
-  const double d_contact = cfg_.safety * period;
+  const double d_contact = cfg_.time.safety * period;
   if (d_contact < best) { best = d_contact; which = DtBound::Contact; }
   const double c = cp_.eta_contact * std::sqrt(Reff * h_ref) +
                    (feat_.binder && pair_.bonds > 0 ? cp_.eta_contact * cp_.binder.radius_ratio * rmin_ : 0.0);
   if (c > 0) {
     // Explicit damping with the predicted velocity (kernels/integrate.cpp) is stable for
     // c dt / m < 1 (without the prediction, < 2); keep a margin scaled with the safety.
-    const double d_damp = std::min(25 * cfg_.safety, 0.5) * meff / c;
+    const double d_damp = std::min(25 * cfg_.time.safety, 0.5) * meff / c;
     if (d_damp < best) { best = d_damp; which = DtBound::Damping; }
   }
-  if (feat_.bodies && cfg_.drag && dt_drag_bodies_ < best) { best = dt_drag_bodies_; which = DtBound::Drag; }
+  if (feat_.bodies && cfg_.fluid.drag && dt_drag_bodies_ < best) { best = dt_drag_bodies_; which = DtBound::Drag; }
   return best;
 }
 
@@ -498,7 +498,7 @@ void Engine::step() {
   time_ += dt_;
   // Rebuild when any particle moved more than half the skin. A non-finite displacement
   // skips it: the kick below finds the bad particle and stops the run.
-  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.skin * cfg_.skin)) {
+  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.neighbor.skin * cfg_.neighbor.skin)) {
     rebuild();
     lap(Stage::Rebuild);
   }
@@ -528,8 +528,8 @@ void Engine::check_finite() {
     // The kernel's test, in the kernel's precision (kernels/integrate.cpp, state_finite).
     const Real im = store_.inv_mass[i];
     const Real g = feat_.gravity ? Real(1) : Real(0);
-    const Real ax = store_.fx[i] * im + g * Real(cfg_.gx), ay = store_.fy[i] * im + g * Real(cfg_.gy),
-               az = store_.fz[i] * im + g * Real(cfg_.gz);
+    const Real ax = store_.fx[i] * im + g * Real(cfg_.gravity.gx), ay = store_.fy[i] * im + g * Real(cfg_.gravity.gy),
+               az = store_.fz[i] * im + g * Real(cfg_.gravity.gz);
     const Real a2 = ax * ax + ay * ay + az * az;
     const Real v2 = store_.vx[i] * store_.vx[i] + store_.vy[i] * store_.vy[i] + store_.vz[i] * store_.vz[i];
     const Real w2 = store_.wx[i] * store_.wx[i] + store_.wy[i] * store_.wy[i] + store_.wz[i] * store_.wz[i];

@@ -40,16 +40,16 @@ int info_main(int argc, char** argv) {
     }
     const Features f = features(cfg);
     j["scene"] = {{"config", scene},
-                  {"pair_terms", {{"hertz", true}, {"viscous", cfg.contact_viscosity > 0}, {"friction", f.friction},
+                  {"pair_terms", {{"hertz", true}, {"viscous", cfg.material.contact_viscosity > 0}, {"friction", f.friction},
                                   {"rolling", f.rolling}, {"bridges", f.bridges}, {"binder", f.binder}}},
-                  {"wall", f.wall}, {"gravity", f.gravity}, {"drag", f.drag}, {"drying_front", cfg.drying},
+                  {"wall", f.wall}, {"gravity", f.gravity}, {"drag", f.drag}, {"drying_front", cfg.drying.enabled},
                   {"kernels", {"cell_sort", "reorder", "neighbor_build", "pair_forces", "integrate"}},
                   // For the scene's largest particle where the configuration names it (a file
                   // scene: the default sphere radius).
                   {"neighbor_extra_cutoff_m",
-                   neighbor_extra_cutoff(cfg, cfg.scene_kind == "lattice" ? cfg.lattice_radius
-                                              : cfg.scene_kind == "filament" ? std::max(cfg.sphere_radius, cfg.platelet_radius)
-                                                                             : cfg.sphere_radius)}};
+                   neighbor_extra_cutoff(cfg, cfg.scene.kind == "lattice" ? cfg.scene.lattice_radius
+                                              : cfg.scene.kind == "filament" ? std::max(cfg.filament.sphere_radius, cfg.platelet.radius)
+                                                                             : cfg.filament.sphere_radius)}};
   }
   if (json) {
     std::printf("%s\n", j.dump(2).c_str());

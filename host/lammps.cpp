@@ -689,11 +689,11 @@ int export_main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
       return refuse(toml + ": " + e.what());
     }
-    const int tx = cfg.scene_kind == "file" ? cfg.tile_x : 1, ty = cfg.scene_kind == "file" ? cfg.tile_y : 1;
-    hi[0] = cfg.lx * tx;
-    hi[1] = cfg.ly * ty;
+    const int tx = cfg.scene.kind == "file" ? cfg.scene.tile_x : 1, ty = cfg.scene.kind == "file" ? cfg.scene.tile_y : 1;
+    hi[0] = cfg.box.lx * tx;
+    hi[1] = cfg.box.ly * ty;
     hi[2] = 0;   // open above the plate: widened to the particles below
-    per[0] = per[1] = cfg.periodic;
+    per[0] = per[1] = cfg.box.periodic;
     box_from = toml;
   }
   std::vector<std::size_t> ks;

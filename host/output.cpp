@@ -418,7 +418,7 @@ void RunOutput::failure_state(const Snapshot& s, long long step, std::int64_t pa
 }
 
 void RunOutput::set_meta(const Config& cfg, const std::string& config_text) {
-  level_ = cfg.compression;
+  level_ = cfg.output.compression;
   bonds_ = features(cfg).binder;
   attr_string(file_, "drydem_version", DRYDEM_VERSION);
   attr_string(file_, "commit", DRYDEM_COMMIT);
@@ -427,8 +427,8 @@ void RunOutput::set_meta(const Config& cfg, const std::string& config_text) {
   attr_string(file_, "config", config_text);
   attr_string(file_, "units", "SI: m, s, kg, N, rad/s; each dataset's own `units` attribute says which");
   // A tiled file scene's box is tile_x by tile_y of box.lx, box.ly.
-  const double lo[3] = {0, 0, 0}, hi[3] = {cfg.lx * cfg.tile_x, cfg.ly * cfg.tile_y, 0};
-  const std::int64_t periodic[3] = {cfg.periodic, cfg.periodic, 0};
+  const double lo[3] = {0, 0, 0}, hi[3] = {cfg.box.lx * cfg.scene.tile_x, cfg.box.ly * cfg.scene.tile_y, 0};
+  const std::int64_t periodic[3] = {cfg.box.periodic, cfg.box.periodic, 0};
   attr_array(file_, "box_lo", H5T_NATIVE_DOUBLE, lo, 3);
   attr_array(file_, "box_hi", H5T_NATIVE_DOUBLE, hi, 3);
   attr_array(file_, "periodic", H5T_NATIVE_INT64, periodic, 3);

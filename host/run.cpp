@@ -39,7 +39,7 @@ std::vector<std::pair<std::string, double>> series_row(const Engine& e) {
           {"v_max", k.v_max},
           {"max_overlap_ratio", p.max_overlap_ratio},
           {"contacts_per_particle", e.size() ? double(p.contacts) / e.size() : 0.0},
-          {"front_z", e.config().drying ? e.front_z() : std::nan("")},
+          {"front_z", e.config().drying.enabled ? e.front_z() : std::nan("")},
           {"neighbor_rebuilds", double(e.rebuilds())},
           {"dt_bound", double(static_cast<int>(e.last_bound()))}};
   if (e.features().binder) {
@@ -223,7 +223,7 @@ class RunSession {
       : cfg_(cfg), resolved_(resolved), out_dir_(out_dir), resume_(resume), ckpt_path_(out_dir + "/checkpoint.bin") {}
 
   int run() {
-    if (cfg_.threads > 0) omp_set_num_threads(cfg_.threads);
+    if (cfg_.run.threads > 0) omp_set_num_threads(cfg_.run.threads);
     // From the start: a signal while the scene is built stops the run at its first step, with
     // a checkpoint.
     g_signal = 0;
@@ -305,10 +305,10 @@ class RunSession {
     // Platelet volume for phi: the solid disc of the configured shape.
     double vpl = 0;
     if (E().body_count() > 0)
-      vpl = (cfg_.shape_file.empty() ? make_platelet(cfg_.aspect_ratio, cfg_.layers, cfg_.platelet_radius, cfg_.density)
-                                     : read_shape_csv(cfg_.shape_file, cfg_.density))
-                .mass / cfg_.density;
-    diag_ = std::make_unique<DryingDiagnostics>(E(), cfg_.bins, vpl);
+      vpl = (cfg_.platelet.shape_file.empty() ? make_platelet(cfg_.platelet.aspect_ratio, cfg_.platelet.layers, cfg_.platelet.radius, cfg_.material.density)
+                                     : read_shape_csv(cfg_.platelet.shape_file, cfg_.material.density))
+                .mass / cfg_.material.density;
+    diag_ = std::make_unique<DryingDiagnostics>(E(), cfg_.filament.bins, vpl);
     return -1;
   }
 
@@ -369,10 +369,10 @@ class RunSession {
     // A run whose loop had reached run.max_time (killed while finishing) just finishes; a
     // --run.max_time given now that is not after the checkpoint would stop at once: refused.
     const bool same_max_time = resolved_values(saved)["run.max_time"] == resolved_values(resolved_)["run.max_time"];
-    if (!ended && !same_max_time && !(cfg_.max_time > E().time())) {
+    if (!ended && !same_max_time && !(cfg_.run.max_time > E().time())) {
       char m[320];
       std::snprintf(m, sizeof m, "run.max_time = %.9g s is not after the checkpoint's time %.9g s, so the run would "
-                    "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg_.max_time, E().time());
+                    "stop at once; give a later --run.max_time (the checkpoint is kept)", cfg_.run.max_time, E().time());
       throw CheckpointError(m);
     }
     // Nothing in the folder changes before this: another drydem there is refused untouched.
@@ -401,7 +401,7 @@ class RunSession {
                  DRYDEM_VERSION, DRYDEM_BACKEND_NAME, sizeof(Real) == 8 ? "double" : "float", n,
                  omp_get_max_threads(), E().features().friction, E().features().rolling, E().features().bridges,
                  E().features().binder, E().features().wall, E().features().gravity, E().features().drag);
-    tty_ = cfg_.progress && isatty(2);
+    tty_ = cfg_.run.progress && isatty(2);
     t0_ = last_progress_ = last_log_ = last_ckpt_ = Clock::now();
     steps0_ = E().steps();
     time0_ = E().time();
@@ -429,14 +429,14 @@ class RunSession {
   // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
   // bound where the run stops on convergence).
   std::string progress_text(double wall) {
-    const double frac = E().time() / cfg_.max_time;
+    const double frac = E().time() / cfg_.run.max_time;
     const double rate = (E().steps() - steps0_) / std::max(wall, 1e-9);
     const double sim_rate = (E().time() - time0_) / std::max(wall, 1e-9);
-    const double left = sim_rate > 0 ? (cfg_.max_time - E().time()) / sim_rate : 0;
+    const double left = sim_rate > 0 ? (cfg_.run.max_time - E().time()) / sim_rate : 0;
     char b[320];
     std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s left",
-                  E().time(), cfg_.max_time, 100 * frac,
-                  cfg_.drying ? fmt::format("{:.4g} m", E().front_z()).c_str() : "off", E().steps(), rate,
+                  E().time(), cfg_.run.max_time, 100 * frac,
+                  cfg_.drying.enabled ? fmt::format("{:.4g} m", E().front_z()).c_str() : "off", E().steps(), rate,
                   rate * double(E().size()), left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
     return std::string(b);
   }
@@ -446,20 +446,20 @@ class RunSession {
   // first, as the uninterrupted run did.
   void first_output() {
     if (!resume_ || out_->frames() == 0) {
-      ls_.next_frame = cfg_.frame_interval > 0 ? 0.0 : -1.0;
+      ls_.next_frame = cfg_.output.frame_interval > 0 ? 0.0 : -1.0;
       write_frame();
-      if (ls_.next_frame >= 0) ls_.next_frame += cfg_.frame_interval;
+      if (ls_.next_frame >= 0) ls_.next_frame += cfg_.output.frame_interval;
       out_->sample(row());
       ls_.last_sample = E().time();
-      ls_.next_sample = cfg_.series_interval;
+      ls_.next_sample = cfg_.output.series_interval;
     } else if (ls_.next_frame >= 0 && E().time() >= ls_.next_frame && E().time() > ls_.last_frame) {
       write_frame();
-      ls_.next_frame += cfg_.frame_interval * std::floor((E().time() - ls_.next_frame) / cfg_.frame_interval + 1);
+      ls_.next_frame += cfg_.output.frame_interval * std::floor((E().time() - ls_.next_frame) / cfg_.output.frame_interval + 1);
     }
   }
 
   void loop() {
-    while (ls_.end == 0 && E().time() < cfg_.max_time && (cfg_.max_steps == 0 || E().steps() < cfg_.max_steps)) {
+    while (ls_.end == 0 && E().time() < cfg_.run.max_time && (cfg_.run.max_steps == 0 || E().steps() < cfg_.run.max_steps)) {
       if (g_signal) {
         interrupted_ = true;
         break;
@@ -480,9 +480,9 @@ class RunSession {
     fixed_warned_ = true;
     log_->warn("warning: time.dt = {:.4g} s is {:.3g} times the adaptive step at step {} (set by the {} bound, "
                "time.safety = {:g}): coarser than the step docs/accuracy.md recommends{}",
-               cfg_.dt_fixed, E().fixed_dt_ratio(), E().fixed_dt_ratio_step(), dt_bound_name(E().fixed_dt_ratio_bound()),
-               cfg_.safety,
-               E().fixed_dt_ratio_bound() == DtBound::Contact && E().fixed_dt_ratio() * cfg_.safety > 1 / kPi
+               cfg_.time.dt, E().fixed_dt_ratio(), E().fixed_dt_ratio_step(), dt_bound_name(E().fixed_dt_ratio_bound()),
+               cfg_.time.safety,
+               E().fixed_dt_ratio_bound() == DtBound::Contact && E().fixed_dt_ratio() * cfg_.time.safety > 1 / kPi
                    ? ", and above a contact period / pi, where explicit integration of a contact is unstable"
                    : "");
   }
@@ -490,11 +490,11 @@ class RunSession {
   // MODEL.md section 5: motion has stopped (run.stop_speed held for run.stop_hold), after the
   // front reached the plate.
   bool stopped_moving() {
-    if (!(cfg_.stop_speed > 0)) return false;
-    const bool front_done = !cfg_.drying || E().front_z() <= 0;
-    if (front_done && E().last_kick().v_max < cfg_.stop_speed) {
+    if (!(cfg_.run.stop_speed > 0)) return false;
+    const bool front_done = !cfg_.drying.enabled || E().front_z() <= 0;
+    if (front_done && E().last_kick().v_max < cfg_.run.stop_speed) {
       if (ls_.quiet_since < 0) ls_.quiet_since = E().time();
-      return E().time() - ls_.quiet_since >= cfg_.stop_hold;
+      return E().time() - ls_.quiet_since >= cfg_.run.stop_hold;
     }
     ls_.quiet_since = -1;
     return false;
@@ -503,19 +503,19 @@ class RunSession {
   // After a step: the series sample and the frame when due (simulated time), the checkpoint
   // and the progress lines when due (wall time).
   void timed_events() {
-    const bool series_due = cfg_.series_interval > 0 ? E().time() >= ls_.next_sample : E().steps() % 100 == 0;
+    const bool series_due = cfg_.output.series_interval > 0 ? E().time() >= ls_.next_sample : E().steps() % 100 == 0;
     if (series_due) {
       out_->sample(row());
       ls_.last_sample = E().time();
-      if (cfg_.series_interval > 0)
-        ls_.next_sample += cfg_.series_interval * std::floor((E().time() - ls_.next_sample) / cfg_.series_interval + 1);
+      if (cfg_.output.series_interval > 0)
+        ls_.next_sample += cfg_.output.series_interval * std::floor((E().time() - ls_.next_sample) / cfg_.output.series_interval + 1);
     }
     if (ls_.next_frame >= 0 && E().time() >= ls_.next_frame) {
       write_frame();
-      ls_.next_frame += cfg_.frame_interval * std::floor((E().time() - ls_.next_frame) / cfg_.frame_interval + 1);
+      ls_.next_frame += cfg_.output.frame_interval * std::floor((E().time() - ls_.next_frame) / cfg_.output.frame_interval + 1);
     }
     const auto now = Clock::now();
-    if (cfg_.checkpoint_interval > 0 && now - last_ckpt_ > std::chrono::duration<double>(cfg_.checkpoint_interval))
+    if (cfg_.run.checkpoint_interval > 0 && now - last_ckpt_ > std::chrono::duration<double>(cfg_.run.checkpoint_interval))
       checkpoint();
     if (tty_ && now - last_progress_ > std::chrono::milliseconds(500)) {
       std::fprintf(stderr, "\rdrydem: %s   ", progress_text(std::chrono::duration<double>(now - t0_).count()).c_str());
@@ -544,10 +544,10 @@ class RunSession {
     if (ls_.end == 2) converged_ = true;   // resumed after the loop had ended
     ls_.end = converged_ ? 2 : 1;
     if (converged_) status_ = "converged";
-    if (cfg_.stop_speed > 0 && !converged_) {
+    if (cfg_.run.stop_speed > 0 && !converged_) {
       status_ = "not_converged";
       message_ = "the fastest particle did not stay below run.stop_speed for run.stop_hold by the end (" +
-                 std::string(E().time() >= cfg_.max_time ? "run.max_time" : "run.max_steps") + ")";
+                 std::string(E().time() >= cfg_.run.max_time ? "run.max_time" : "run.max_steps") + ")";
       code_ = kExitNotConverged;
     }
     if (E().time() > ls_.last_frame) write_frame();
@@ -569,7 +569,7 @@ class RunSession {
     s["particles"] = n;
     s["bodies"] = e.body_count();
     s["steps"] = e.steps();
-    s["converged"] = cfg_.stop_speed > 0 ? nlohmann::json(converged_) : nlohmann::json(nullptr);
+    s["converged"] = cfg_.run.stop_speed > 0 ? nlohmann::json(converged_) : nlohmann::json(nullptr);
     s["sim_time_s"] = e.time();
     s["wall_time_s"] = wall;
     s["particle_steps_per_s"] = wall > 0 ? double(n) * double(e.steps()) / wall : 0.0;
@@ -584,8 +584,8 @@ class RunSession {
     for (int b = 0; b < static_cast<int>(DtBound::Count); ++b)
       bounds[dt_bound_name(static_cast<DtBound>(b))] = e.bound_counts()[b];
     s["dt_bound_steps"] = bounds;
-    if (cfg_.dt_fixed > 0)
-      s["fixed_dt"] = {{"dt_s", cfg_.dt_fixed}, {"max_ratio_to_adaptive", e.fixed_dt_ratio()},
+    if (cfg_.time.dt > 0)
+      s["fixed_dt"] = {{"dt_s", cfg_.time.dt}, {"max_ratio_to_adaptive", e.fixed_dt_ratio()},
                        {"bound", dt_bound_name(e.fixed_dt_ratio_bound())}, {"step", e.fixed_dt_ratio_step()}};
     s["features"] = {{"friction", e.features().friction}, {"rolling", e.features().rolling},
                      {"bridges", e.features().bridges},   {"wall", e.features().wall},
@@ -711,7 +711,7 @@ int parse_config_command(const char* name, const char* what, int argc, char** ar
     return refuse(explain(e, cfgname, app));
   }
   cfg.config_file = app.get_config_ptr()->as<std::string>();
-  if (cfg.quiet) cfg.progress = false;   // after the resolved keys: config.toml keeps run.progress
+  if (cfg.quiet) cfg.run.progress = false;   // after the resolved keys: config.toml keeps run.progress
   resolved = resolved_toml(app);
   return -1;
 }

@@ -55,42 +55,42 @@ void write_scene_csv(const std::string& path, const Scene& s) {
 }
 
 Scene make_scene(const Config& c) {
-  if (c.scene_kind == "filament") return build_filament(c);
+  if (c.scene.kind == "filament") return build_filament(c);
   Scene s;
-  if (c.scene_kind == "file" && !c.scene_file.empty()) {
-    const Scene base = read_scene_csv(c.scene_file);
+  if (c.scene.kind == "file" && !c.scene.file.empty()) {
+    const Scene base = read_scene_csv(c.scene.file);
     std::int64_t max_id = base.id.front(), min_id = base.id.front();
     for (auto i : base.id) {
       max_id = i > max_id ? i : max_id;
       min_id = i < min_id ? i : min_id;
     }
     std::int64_t copy = 0;
-    for (int ty = 0; ty < c.tile_y; ++ty)
-      for (int tx = 0; tx < c.tile_x; ++tx, ++copy)
+    for (int ty = 0; ty < c.scene.tile_y; ++ty)
+      for (int tx = 0; tx < c.scene.tile_x; ++tx, ++copy)
         for (std::size_t i = 0; i < base.size(); ++i) {
-          if (c.max_z > 0 && base.z[i] >= c.max_z) continue;
-          const double v[10] = {base.x[i] + tx * c.lx, base.y[i] + ty * c.ly, base.z[i],
+          if (c.scene.max_z > 0 && base.z[i] >= c.scene.max_z) continue;
+          const double v[10] = {base.x[i] + tx * c.box.lx, base.y[i] + ty * c.box.ly, base.z[i],
                                 base.vx[i], base.vy[i], base.vz[i], base.wx[i], base.wy[i],
                                 base.wz[i], base.radius[i]};
           s.push(base.id[i] + copy * (max_id - min_id + 1), base.body[i], v);
         }
-    if (c.tile_x > 1 || c.tile_y > 1) {
-      s.lx = c.lx * c.tile_x;
-      s.ly = c.ly * c.tile_y;
+    if (c.scene.tile_x > 1 || c.scene.tile_y > 1) {
+      s.lx = c.box.lx * c.scene.tile_x;
+      s.ly = c.box.ly * c.scene.tile_y;
     }
-  } else if (c.scene_kind == "lattice") {  // a jittered simple-cubic stack of spheres
+  } else if (c.scene.kind == "lattice") {  // a jittered simple-cubic stack of spheres
     std::mt19937_64 rng(12345);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
-    const double a = c.lattice_spacing;
+    const double a = c.scene.lattice_spacing;
     std::int64_t id = 0;
-    for (int k = 0; k < c.lattice_nz; ++k)
-      for (int j = 0; j < c.lattice_ny; ++j)
-        for (int i = 0; i < c.lattice_nx; ++i) {
-          const double jit = c.lattice_jitter * a * 0.5;
+    for (int k = 0; k < c.scene.lattice_nz; ++k)
+      for (int j = 0; j < c.scene.lattice_ny; ++j)
+        for (int i = 0; i < c.scene.lattice_nx; ++i) {
+          const double jit = c.scene.lattice_jitter * a * 0.5;
           const double v[10] = {(i + 0.5) * a + jit * u(rng), (j + 0.5) * a + jit * u(rng),
-                                c.lattice_z0 + k * a + jit * u(rng), c.lattice_speed * u(rng),
-                                c.lattice_speed * u(rng), c.lattice_speed * u(rng), 0, 0, 0,
-                                c.lattice_radius};
+                                c.scene.lattice_z0 + k * a + jit * u(rng), c.scene.lattice_speed * u(rng),
+                                c.scene.lattice_speed * u(rng), c.scene.lattice_speed * u(rng), 0, 0, 0,
+                                c.scene.lattice_radius};
           s.push(id++, -1, v);
         }
   }
@@ -100,7 +100,7 @@ Scene make_scene(const Config& c) {
                         " has body >= 0; rigid bodies come from scene.bodies_file with the platelet shape");
   // On the plate (z = 0) a centre below it would overlap the plate by more than its radius:
   // the contact law does not describe that, and the particle would be shot through.
-  if (c.wall)
+  if (c.wall.enabled)
     for (std::size_t i = 0; i < s.size(); ++i)
       if (s.z[i] < 0) {
         char m[256];
@@ -108,9 +108,9 @@ Scene make_scene(const Config& c) {
                       "move it up, or set wall.enabled = false", static_cast<long long>(s.id[i]), s.z[i], s.radius[i]);
         throw ConfigError(m);
       }
-  if (!c.bodies_file.empty()) {
-    s.bodies = read_bodies_csv(c.bodies_file);
-    if (c.wall)
+  if (!c.scene.bodies_file.empty()) {
+    s.bodies = read_bodies_csv(c.scene.bodies_file);
+    if (c.wall.enabled)
       for (std::size_t k = 0; k < s.bodies.size(); ++k)
         if (s.bodies[k].z < 0) {
           char m[256];
@@ -118,9 +118,9 @@ Scene make_scene(const Config& c) {
                         "or set wall.enabled = false", k, s.bodies[k].z);
           throw ConfigError(m);
         }
-    s.shapes.push_back(c.shape_file.empty()
-                           ? make_platelet(c.aspect_ratio, c.layers, c.platelet_radius, c.density)
-                           : read_shape_csv(c.shape_file, c.density));
+    s.shapes.push_back(c.platelet.shape_file.empty()
+                           ? make_platelet(c.platelet.aspect_ratio, c.platelet.layers, c.platelet.radius, c.material.density)
+                           : read_shape_csv(c.platelet.shape_file, c.material.density));
   }
   if (s.size() == 0 && s.bodies.empty()) throw ConfigError("scene: no particles left (check scene.max_z)");
   return s;

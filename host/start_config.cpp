@@ -165,7 +165,7 @@ Eigen::Quaterniond orientation_quaternion(const Eigen::Vector3d& p, std::mt19937
 }
 
 std::vector<Eigen::Matrix3d> bin_targets(const Config& c) {
-  const int nb = c.bins;
+  const int nb = c.filament.bins;
   auto entry = [&](const std::vector<double>& v, const char* key, int b, double fallback) {
     if (v.empty()) return fallback;
     if (int(v.size()) == 1) return v[0];
@@ -178,12 +178,12 @@ std::vector<Eigen::Matrix3d> bin_targets(const Config& c) {
   for (int b = 0; b < nb; ++b) {
     // Default: outer bins most aligned with x, the centre least, platelets in the x-z plane.
     const double t = nb > 1 ? std::abs(2.0 * b / (nb - 1) - 1) : 0;   // 1 at the outer bins, 0 at the centre
-    const double axx = entry(c.a_xx, "a_xx", b, 0.6 + 0.25 * t);
-    const double ayy = entry(c.a_yy, "a_yy", b, 0.05);
-    const double azz = entry(c.a_zz, "a_zz", b, 1 - axx - ayy);
+    const double axx = entry(c.filament.a_xx, "a_xx", b, 0.6 + 0.25 * t);
+    const double ayy = entry(c.filament.a_yy, "a_yy", b, 0.05);
+    const double azz = entry(c.filament.a_zz, "a_zz", b, 1 - axx - ayy);
     Eigen::Matrix3d A;
-    A << axx, entry(c.a_xy, "a_xy", b, 0), entry(c.a_xz, "a_xz", b, 0), entry(c.a_xy, "a_xy", b, 0), ayy,
-        entry(c.a_yz, "a_yz", b, 0), entry(c.a_xz, "a_xz", b, 0), entry(c.a_yz, "a_yz", b, 0), azz;
+    A << axx, entry(c.filament.a_xy, "a_xy", b, 0), entry(c.filament.a_xz, "a_xz", b, 0), entry(c.filament.a_xy, "a_xy", b, 0), ayy,
+        entry(c.filament.a_yz, "a_yz", b, 0), entry(c.filament.a_xz, "a_xz", b, 0), entry(c.filament.a_yz, "a_yz", b, 0), azz;
     check_orientation_tensor(A, "filament.a_* of bin " + std::to_string(b + 1));
     out.push_back(A);
   }
@@ -204,7 +204,7 @@ struct Placement {
 
 // The platelets' particles (at scale s) in an occupancy grid.
 Occupancy occupancy(const Config& c, const Shape& sh, const std::vector<BodyInit>& bodies, double s) {
-  Occupancy occ(c.lx, c.ly, c.lz, 2 * std::max(c.platelet_radius, c.sphere_radius));
+  Occupancy occ(c.box.lx, c.box.ly, c.filament.lz, 2 * std::max(c.platelet.radius, c.filament.sphere_radius));
   for (const auto& b : bodies) {
     const Eigen::Matrix3d Rm = Eigen::Quaterniond(b.q[0], b.q[1], b.q[2], b.q[3]).toRotationMatrix();
     for (std::size_t i = 0; i < sh.size(); ++i)
@@ -216,18 +216,18 @@ Occupancy occupancy(const Config& c, const Shape& sh, const std::vector<BodyInit
 
 void place_platelets(const Config& c, const Shape& sh, double s, const std::vector<int>& order,
                      const std::vector<OrientationFit>& fits, std::mt19937_64& rng, Placement& out) {
-  const double lx = c.lx, ly = c.ly, lz = c.lz, hb = lz / c.bins;
+  const double lx = c.box.lx, ly = c.box.ly, lz = c.filament.lz, hb = lz / c.filament.bins;
   std::uniform_real_distribution<double> u(0, 1);
-  Occupancy occ(lx, ly, lz, 2 * std::max(c.platelet_radius, c.sphere_radius));
+  Occupancy occ(lx, ly, lz, 2 * std::max(c.platelet.radius, c.filament.sphere_radius));
   for (int b : order) {
     const OrientationFit& fit = fits[b];
     for (std::size_t k = 0; k < fit.p.size(); ++k) {
       std::vector<Eigen::Vector3d> cons(sh.size());
       bool ok = false;
-      for (int attempt = 0; attempt < c.max_attempts && !ok; ++attempt) {
+      for (int attempt = 0; attempt < c.filament.max_attempts && !ok; ++attempt) {
         // platelet.spin = "uniform": a new spin about p at every try; it leaves <p p> alone and
         // lets a platelet turn flat where the plate or the top is near.
-        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng, c.spin);
+        const Eigen::Quaterniond q = orientation_quaternion(fit.p[k], rng, c.platelet.spin);
         const Eigen::Matrix3d Rm = q.toRotationMatrix();
         const Eigen::Vector3d com(lx * u(rng), ly * u(rng), hb * (b + u(rng)));
         ok = true;
@@ -251,7 +251,7 @@ void place_platelets(const Config& c, const Shape& sh, double s, const std::vect
         std::snprintf(m, sizeof m,
                       "filament.phi_platelets: platelet %zu of bin %d does not fit without overlap after %d random "
                       "tries at %.0f %% of full size (%zu platelets placed)",
-                      k + 1, b + 1, c.max_attempts, 100 * s, out.bodies.size());
+                      k + 1, b + 1, c.filament.max_attempts, 100 * s, out.bodies.size());
         out.error = m;
         return;
       }
@@ -264,7 +264,7 @@ void place_platelets(const Config& c, const Shape& sh, double s, const std::vect
 // as many as phi_Sp asks.
 void place_spheres(const Config& c, const Shape& sh, double s_pl, double s, long long want, std::mt19937_64& rng,
                    Placement& out) {
-  const double lx = c.lx, ly = c.ly, lz = c.lz, Rs = c.sphere_radius;
+  const double lx = c.box.lx, ly = c.box.ly, lz = c.filament.lz, Rs = c.filament.sphere_radius;
   const Occupancy occ = occupancy(c, sh, out.bodies, s_pl);
   const double d = 2 * s * Rs * 1.001, a = d * std::sqrt(2.0);
   const int nx = std::max(1, int(lx / a)), ny = std::max(1, int(ly / a));
@@ -309,12 +309,12 @@ Scene build_filament(const Config& c, FilamentReport* rep) {
     // Thin bins leave a tilted platelet no room between the plate or the top and its bin:
     // try taller RVEs (the same seed, bins and composition) and name the first that builds.
     Config t = c;
-    t.progress = false;
+    t.run.progress = false;
     std::string tried;
     char h[32] = "";
     for (int k = 1; k <= 6; ++k) {
-      t.lz = c.lz * std::pow(1.25, k);
-      std::snprintf(h, sizeof h, "%.3g", t.lz);
+      t.filament.lz = c.filament.lz * std::pow(1.25, k);
+      std::snprintf(h, sizeof h, "%.3g", t.filament.lz);
       tried += (k > 1 ? ", " : "") + std::string(h);
       try {
         build_filament_once(t, nullptr);
@@ -339,44 +339,44 @@ namespace {
 
 Scene build_filament_once(const Config& c, FilamentReport* rep) {
   const auto t0 = std::chrono::steady_clock::now();
-  const double lx = c.lx, ly = c.ly, lz = c.lz, R = c.platelet_radius, Rs = c.sphere_radius;
+  const double lx = c.box.lx, ly = c.box.ly, lz = c.filament.lz, R = c.platelet.radius, Rs = c.filament.sphere_radius;
   const std::vector<Eigen::Matrix3d> targets = bin_targets(c);
   Scene s;
-  const Shape sh = c.shape_file.empty() ? make_platelet(c.aspect_ratio, c.layers, R, c.density)
-                                        : read_shape_csv(c.shape_file, c.density);
-  const double vpl = sh.mass / c.density;   // the solid disc's volume (or the spheres' for a CSV shape)
+  const Shape sh = c.platelet.shape_file.empty() ? make_platelet(c.platelet.aspect_ratio, c.platelet.layers, R, c.material.density)
+                                        : read_shape_csv(c.platelet.shape_file, c.material.density);
+  const double vpl = sh.mass / c.material.density;   // the solid disc's volume (or the spheres' for a CSV shape)
   double reach = 0;
   for (std::size_t k = 0; k < sh.size(); ++k)
     reach = std::max(reach, std::sqrt(sh.ox[k] * sh.ox[k] + sh.oy[k] * sh.oy[k] + sh.oz[k] * sh.oz[k]) + sh.radius[k]);
-  if (c.phi_platelets > 0 && (2 * reach > std::min(lx, ly) || 2 * reach > lz)) {
+  if (c.filament.phi_platelets > 0 && (2 * reach > std::min(lx, ly) || 2 * reach > lz)) {
     char m[256];
     std::snprintf(m, sizeof m, "filament: a platelet spans %.4g m, more than the box (%.4g x %.4g x %.4g m)", 2 * reach,
                   lx, ly, lz);
     throw ConfigError(m);
   }
-  const double V = lx * ly * lz, hb = lz / c.bins, vsp = sphere_volume(Rs);
-  std::mt19937_64 rng(c.seed);
+  const double V = lx * ly * lz, hb = lz / c.filament.bins, vsp = sphere_volume(Rs);
+  std::mt19937_64 rng(c.filament.seed);
   FilamentReport r;
   r.lx = lx; r.ly = ly; r.lz = lz;
-  r.phi_platelets_target = c.phi_platelets;
-  r.phi_spheres_target = c.phi_spheres;
+  r.phi_platelets_target = c.filament.phi_platelets;
+  r.phi_spheres_target = c.filament.phi_spheres;
   r.platelet_volume = vpl;
-  if (c.phi_platelets > 0) s.shapes.push_back(sh);
-  const long long total_pl = std::llround(c.phi_platelets * V / vpl);
-  const long long want_sp = std::llround(c.phi_spheres * V / vsp);
+  if (c.filament.phi_platelets > 0) s.shapes.push_back(sh);
+  const long long total_pl = std::llround(c.filament.phi_platelets * V / vpl);
+  const long long want_sp = std::llround(c.filament.phi_spheres * V / vsp);
   // The orientations of each bin, fitted once; outer bins are placed first, since the plate
   // and the top leave them the least room.
   std::vector<int> order;
-  for (int lo = 0, hi = c.bins - 1; lo <= hi; ++lo, --hi) {
+  for (int lo = 0, hi = c.filament.bins - 1; lo <= hi; ++lo, --hi) {
     order.push_back(lo);
     if (hi != lo) order.push_back(hi);
   }
-  r.bins.resize(c.bins);
-  std::vector<OrientationFit> fits(c.bins);
+  r.bins.resize(c.filament.bins);
+  std::vector<OrientationFit> fits(c.filament.bins);
   for (int b : order) {
     BinReport& br = r.bins[b];
     br.target = targets[b];
-    br.platelets = int(total_pl * (b + 1) / c.bins - total_pl * b / c.bins);
+    br.platelets = int(total_pl * (b + 1) / c.filament.bins - total_pl * b / c.filament.bins);
     fits[b] = fit_orientations(targets[b], br.platelets, rng);
     // Any valid target is reachable with three or more platelets: not reaching 1e-3 is a failure.
     if (br.platelets >= 3 && fits[b].error > 1e-3) {
@@ -411,7 +411,7 @@ Scene build_filament_once(const Config& c, FilamentReport* rep) {
     o.sphere_radius = Rs;
     o.sphere_zlo = Rs;
     o.sphere_zhi = lz - Rs;
-    const DensifyReport d = densify(o, scale, c.max_overlap, c.densify_iterations - r.densify.iterations, c.progress);
+    const DensifyReport d = densify(o, scale, c.filament.max_overlap, c.filament.densify_iterations - r.densify.iterations, c.run.progress);
     for (std::size_t k = 0; k < pl.bodies.size(); ++k) {
       BodyInit& b = pl.bodies[k];
       b.x = o.com[k].x();
@@ -432,12 +432,12 @@ Scene build_filament_once(const Config& c, FilamentReport* rep) {
   auto give_up = [&](const Placement& pl, bool platelets) {
     char m[600];
     std::snprintf(m, sizeof m, "%s; phi_Pl = %.3g with phi_Sp = %.3g does not pack even from there", pl.error.c_str(),
-                  c.phi_platelets, c.phi_spheres);
+                  c.filament.phi_platelets, c.filament.phi_spheres);
     if (platelets) throw PlateletsDoNotFit(m);
     throw ConfigError(m);
   };
   auto say = [&](const Placement& pl, double next) {
-    if (c.progress)
+    if (c.run.progress)
       std::fprintf(stderr, "drydem: random insertion jams (%s); placing at %.0f %% of full size to grow back\n",
                    pl.error.c_str(), 100 * next);
   };
@@ -463,10 +463,10 @@ Scene build_filament_once(const Config& c, FilamentReport* rep) {
   }
   if (s_sp < 1) densify_phase(pl, s_sp, true);
   s.bodies = pl.bodies;
-  std::vector<std::vector<Eigen::Vector3d>> per_bin(c.bins);
+  std::vector<std::vector<Eigen::Vector3d>> per_bin(c.filament.bins);
   for (const auto& b : s.bodies)
-    per_bin[std::min(c.bins - 1, int(b.z / hb))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
-  for (int b = 0; b < c.bins; ++b) {
+    per_bin[std::min(c.filament.bins - 1, int(b.z / hb))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
+  for (int b = 0; b < c.filament.bins; ++b) {
     r.bins[b].placed_error = (orientation_tensor(per_bin[b]) - targets[b]).norm();
     r.bins[b].placed = int(per_bin[b].size());
   }

@@ -587,7 +587,7 @@ int prepare_runs(const SweepSpec& spec, std::vector<RunSpec>& runs) {
       }
     }
     // max_phi_total bounds a composition grid: denser ones, and the empty one, are left out.
-    const double phi = cfg.phi_platelets + cfg.phi_spheres;
+    const double phi = cfg.filament.phi_platelets + cfg.filament.phi_spheres;
     if (code < 0 && spec.max_phi_total > 0 && (phi > spec.max_phi_total + 1e-9 || phi <= 0)) {
       r.status = RunStatus::Excluded;
       continue;

@@ -69,8 +69,8 @@ TEST(Backends, AHostReadOfAStaleCopyThrowsWhereTheDeviceHasItsOwnMemory) {
 
 TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
   Config c = bare();
-  c.gravity = true;
-  c.dt_fixed = 1e-6;
+  c.gravity.enabled = true;
+  c.time.dt = 1e-6;
   Scene s;
   add(s, 5e-6, 5e-6, 5e-6);
   Engine e(c, s);

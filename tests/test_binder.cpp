@@ -21,11 +21,11 @@ constexpr double kLambda = 0.4;    // bond radius / particle radius
 // Two particles in air (so dried from the start, where bonds form), no other force.
 Config binder_config() {
   Config c = bare();
-  c.medium = "air";
-  c.binder_enabled = true;
-  c.binder_bond_radius_ratio = kLambda;
-  c.binder_youngs_modulus = kEb;
-  c.youngs_modulus = 1e8;
+  c.fluid.medium = "air";
+  c.binder.enabled = true;
+  c.binder.bond_radius_ratio = kLambda;
+  c.binder.youngs_modulus = kEb;
+  c.material.youngs_modulus = 1e8;
   return c;
 }
 
@@ -142,15 +142,15 @@ TEST(Binder, ABondsStateTravelsAcrossNeighbourRebuildsExactly) {
     int swaps = 0;
     for (int run = 0; run < 2; ++run) {
       Config c = binder_config();
-      c.neighbor_list = list;
-      c.binder_tensile_strength = c.binder_shear_strength = 1e8;   // far above what the orbit needs
-      c.dt_fixed = 2e-11;
-      c.skin = run == 0 ? 2e-8 : 2e-6;
-      c.periodic = true;   // centred on x = 0, the periodic seam, which is always a cell boundary
-      c.lx = c.ly = 6e-6;
+      c.neighbor.list = list;
+      c.binder.tensile_strength = c.binder.shear_strength = 1e8;   // far above what the orbit needs
+      c.time.dt = 2e-11;
+      c.neighbor.skin = run == 0 ? 2e-8 : 2e-6;
+      c.box.periodic = true;   // centred on x = 0, the periodic seam, which is always a cell boundary
+      c.box.lx = c.box.ly = 6e-6;
       Scene s;
       const double v = omega * L / 2, dv = 0.05, dw = 2e5, wx = 3e5;   // shear, bending, common spin about x
-      add(s, c.lx - L / 2, 3e-6, 3e-6, 0, -v, dv, wx, dw, omega);
+      add(s, c.box.lx - L / 2, 3e-6, 3e-6, 0, -v, dv, wx, dw, omega);
       add(s, L / 2, 3e-6, 3e-6, 0, v, -dv, wx, -dw, omega);
       Engine e(c, s);
       ASSERT_EQ(e.bonds(), 1);
@@ -187,7 +187,7 @@ TEST(Binder, ABondedPairOscillatesAtTheBeamsNormalFrequency) {
   const double omega = std::sqrt(normal_stiffness(L) / (0.5 * sphere_mass()));
   const double amplitude = 1e-9;   // m, a twentieth of the stretch the bond breaks at
   Config c = binder_config();
-  c.dt_fixed = 2 * kPi / omega / 1000;
+  c.time.dt = 2 * kPi / omega / 1000;
   Engine e(c, pair_along_x(omega * amplitude));
   ASSERT_EQ(e.bonds(), 1);
   std::vector<double> up;   // the times the distance crosses L upwards
@@ -238,9 +238,9 @@ TEST(Binder, ABondedPairShearsBendsAndTwistsAtItsBeamFrequencies) {
                         {"shear", std::sqrt(2 * ks / m * (1 + L * L * m / (4 * I)))}};
   for (const Mode& md : modes) {
     Config c = binder_config();
-    c.binder_poisson_ratio = nu;
+    c.binder.poisson_ratio = nu;
     const double T = 2 * kPi / md.omega;
-    c.dt_fixed = T / 1000;
+    c.time.dt = T / 1000;
     const double amp = 1e-3;   // rad (bending, twist) or the shear's y / L
     Scene s;
     const std::string name = md.name;
@@ -270,9 +270,9 @@ TEST(Binder, APairPulledApartBreaksAtTheTensileStrength) {
   // passes x_c = sigma_c L / E_b, and then exerts nothing.
   const double L = 2 * kR + kGap;
   Config c = binder_config();
-  const double xc = c.binder_tensile_strength * L / kEb;
+  const double xc = c.binder.tensile_strength * L / kEb;
   const double omega = std::sqrt(normal_stiffness(L) / (0.5 * sphere_mass()));
-  c.dt_fixed = 2 * kPi / omega / 2000;
+  c.time.dt = 2 * kPi / omega / 2000;
   Engine e(c, pair_along_x(2 * omega * xc));   // twice the speed the bond can stop
   ASSERT_EQ(e.bonds(), 1);
   double last_bonded = 0, first_free = 0;
@@ -305,9 +305,9 @@ TEST(Binder, BondForcesObeyNewtonsThirdLawToTheBit) {
     if (std::string(list) == "half" && !half_list_supported()) continue;
     for (int trial = 0; trial < 10; ++trial) {
       Config c = binder_config();
-      c.neighbor_list = list;
-      c.contact_viscosity = 0.1;
-      c.binder_tensile_strength = c.binder_shear_strength = 1e12;   // no break in this test
+      c.neighbor.list = list;
+      c.material.contact_viscosity = 0.1;
+      c.binder.tensile_strength = c.binder.shear_strength = 1e12;   // no break in this test
       Scene s;
       double dir[3] = {u(rng), u(rng), u(rng)};
       const double nd = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
@@ -341,12 +341,12 @@ TEST(Binder, BondForcesObeyNewtonsThirdLawToTheBit) {
 TEST(Binder, AResumeWithBondsIsBitwise) {
   // A bonded packing in air, stepped, saved, and loaded into a fresh engine: both go on the same.
   Config c = binder_config();
-  c.periodic = true;
-  c.lx = c.ly = 4e-6;
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
-  c.binder_tensile_strength = 1e6;   // weak, so that bonds also break
-  c.dt_fixed = 2e-11;
+  c.box.periodic = true;
+  c.box.lx = c.box.ly = 4e-6;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
+  c.binder.tensile_strength = 1e6;   // weak, so that bonds also break
+  c.time.dt = 2e-11;
   const Scene s = random_packing(200, 4e-6, 4e-6, 3e-6, 8, 0.2e-6, 0.3e-6, 0.5);
   Engine a(c, s);
   EXPECT_GT(a.bonds(), 50);
@@ -377,14 +377,14 @@ TEST(Binder, BondsFormOnlyBehindTheFrontAsItPasses) {
   // particles above the front (a horizontal pair bonds as its layer dries, a vertical pair as
   // its lower particle does), and every bond joins two dried particles.
   Config c = binder_config();
-  c.medium = "water";
-  c.drying = true;
-  c.front_speed = 10;
-  c.periodic = true;
+  c.fluid.medium = "water";
+  c.drying.enabled = true;
+  c.drying.front_speed = 10;
+  c.box.periodic = true;
   const int m = 7, layers = 7;
   const double a = 2 * kR + 30e-9, z0 = 0.3e-6;
-  c.lx = c.ly = m * a;
-  c.dt_fixed = 5e-11;
+  c.box.lx = c.box.ly = m * a;
+  c.time.dt = 5e-11;
   Scene s;
   for (int k = 0; k < layers; ++k)
     for (int j = 0; j < m; ++j)
@@ -429,9 +429,9 @@ TEST(Binder, AtDryingAPairThatComesWithinReachLaterNeverBonds) {
   // as the gap falls below the reach.
   for (const char* forms : {"at_drying", "on_approach"}) {
     Config c = binder_config();
-    c.binder_forms = forms;
-    c.binder_tensile_strength = c.binder_shear_strength = 1e12;
-    c.dt_fixed = 1e-11;
+    c.binder.forms = forms;
+    c.binder.tensile_strength = c.binder.shear_strength = 1e12;
+    c.time.dt = 1e-11;
     Scene s;
     const double d = 2 * kR + 120e-9;
     add(s, 3e-6 - d / 2, 3e-6, 3e-6, 0.5);
@@ -449,8 +449,8 @@ TEST(Binder, AtDryingAPairThatComesWithinReachLaterNeverBonds) {
       EXPECT_EQ(most, 0);
     } else {
       EXPECT_EQ(most, 1);
-      EXPECT_LT(gap_at_bond, c.binder_reach);
-      EXPECT_GT(gap_at_bond, c.binder_reach - 1e-10);   // within the step it came within reach
+      EXPECT_LT(gap_at_bond, c.binder.reach);
+      EXPECT_GT(gap_at_bond, c.binder.reach - 1e-10);   // within the step it came within reach
     }
   }
 }

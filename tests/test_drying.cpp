@@ -21,20 +21,20 @@ constexpr bool kDouble = sizeof(Real) == 8;
 // other term off.
 Config front_passing(double z0, double t_pass) {
   Config c = bare();
-  c.drying = true;
-  c.front_speed = 1.0;
-  c.front_start = z0 + c.front_speed * t_pass;
-  c.dt_fixed = 1e-10;
+  c.drying.enabled = true;
+  c.drying.front_speed = 1.0;
+  c.drying.front_start = z0 + c.drying.front_speed * t_pass;
+  c.time.dt = 1e-10;
   return c;
 }
 }  // namespace
 
 TEST(DryingFront, MovesDownAtItsSpeedAndStopsAtThePlate) {
   Config c = bare();
-  c.drying = true;
-  c.front_start = 3e-6;
-  c.front_speed = 1.0;
-  c.dt_fixed = 1e-9;
+  c.drying.enabled = true;
+  c.drying.front_start = 3e-6;
+  c.drying.front_speed = 1.0;
+  c.time.dt = 1e-9;
   Scene s;
   add(s, 5e-6, 5e-6, 1e-6);
   Engine e(c, s);
@@ -46,7 +46,7 @@ TEST(DryingFront, MovesDownAtItsSpeedAndStopsAtThePlate) {
   }
   EXPECT_EQ(e.front_z(), 0.0);   // at the plate after 3 us, and it stays there
   // Without drying.front_start, the front starts at the top of the particles.
-  c.front_start = -1;
+  c.drying.front_start = -1;
   Engine top(c, s);
   EXPECT_DOUBLE_EQ(top.front_z(), 1e-6 + kR);
 }
@@ -56,12 +56,12 @@ TEST(DryingFront, DragSwitchesFromWaterToAirWhenTheFrontPassesAParticle) {
   // the water's relaxation time m / (6 pi eta_w R) before, with the air's after.
   const double z0 = 2e-6, t_pass = 1e-7;
   Config c = front_passing(z0, t_pass);
-  c.drag = true;
+  c.fluid.drag = true;
   Scene s;
   add(s, 5e-6, 5e-6, z0, 1e-3, 0, 0);
   Engine e(c, s);
   const double m = sphere_mass();
-  const double tw = m / (6 * kPi * c.viscosity_water * kR), ta = m / (6 * kPi * c.viscosity_air * kR);
+  const double tw = m / (6 * kPi * c.fluid.viscosity_water * kR), ta = m / (6 * kPi * c.fluid.viscosity_air * kR);
   for (int k = 0; k < 800; ++k) e.step();   // 0.8 t_pass: still wet
   // 800 factors e^(-dt/tau) rounded in the build's precision.
   EXPECT_NEAR(e.snapshot().vx[0] / (1e-3 * std::exp(-e.time() / tw)), 1.0, kDouble ? 1e-6 : 3e-4);
@@ -80,7 +80,7 @@ TEST(DryingFront, BridgesActOnlyOnceBothParticlesAreAboveTheFront) {
   // a dried sphere and the wet one below.
   const double z0 = 2e-6, t_pass = 1e-8;
   Config c = front_passing(z0, t_pass);
-  c.bridge_enabled = true;
+  c.bridge.enabled = true;
   Scene s;
   add(s, 5e-6, 5e-6, z0);
   add(s, 5e-6 + 2 * kR + 2e-8, 5e-6, z0);
@@ -107,8 +107,8 @@ TEST(DryingFront, WithOneDriedPairsADriedSphereBridgesToTheWetOneBelow) {
   // wet spheres 2 and 3 never bridge.
   const double z0 = 2e-6, t_pass = 1e-8;
   Config c = front_passing(z0, t_pass);
-  c.bridge_enabled = true;
-  c.bridge_pairs = "one_dried";
+  c.bridge.enabled = true;
+  c.bridge.pairs = "one_dried";
   Scene s;
   add(s, 5e-6, 5e-6, z0);
   add(s, 5e-6 + 2 * kR + 2e-8, 5e-6, z0);

@@ -44,10 +44,10 @@ std::set<Pair> brute_force(Engine& e) {
   for (Index i = 0; i < n; ++i)
     for (Index j = 0; j < n; ++j) {
       if (i == j) continue;
-      const double dx = min_image(double(st.x0[i]) - st.x0[j], c.lx, c.periodic);
-      const double dy = min_image(double(st.y0[i]) - st.y0[j], c.ly, c.periodic);
+      const double dx = min_image(double(st.x0[i]) - st.x0[j], c.box.lx, c.box.periodic);
+      const double dy = min_image(double(st.y0[i]) - st.y0[j], c.box.ly, c.box.periodic);
       const double dz = double(st.z0[i]) - st.z0[j];
-      const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra() + c.skin;
+      const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra() + c.neighbor.skin;
       if (dx * dx + dy * dy + dz * dz < rc * rc) out.insert({st.id[i], st.id[j]});
     }
   return out;
@@ -64,12 +64,12 @@ void expect_same(const std::set<Pair>& a, const std::set<Pair>& b) {
 
 Config packing_config(bool periodic, double lx, double ly) {
   Config c = bare();
-  c.periodic = periodic;
-  c.lx = lx;
-  c.ly = ly;
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
-  c.dt_fixed = 2e-10;
+  c.box.periodic = periodic;
+  c.box.lx = lx;
+  c.box.ly = ly;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
+  c.time.dt = 2e-10;
   return c;
 }
 
@@ -83,8 +83,8 @@ TEST(NeighborList, MatchesBruteForceOnARandomOpenBox) {
 
 TEST(NeighborList, MatchesBruteForceInAPeriodicBox) {
   Config c = packing_config(true, 5e-6, 4e-6);
-  c.bridge_enabled = true;   // the bridge rupture distance widens the cutoff
-  c.medium = "air";
+  c.bridge.enabled = true;   // the bridge rupture distance widens the cutoff
+  c.fluid.medium = "air";
   Engine e(c, random_packing(500, 5e-6, 4e-6, 3e-6, 2));
   EXPECT_GT(e.cutoff_extra(), 0);
   expect_same(listed_pairs(e), brute_force(e));
@@ -92,7 +92,7 @@ TEST(NeighborList, MatchesBruteForceInAPeriodicBox) {
 
 TEST(NeighborList, MatchesBruteForceInADensePackingAndGrowsOnOverflow) {
   Config c = packing_config(true, 3e-6, 3e-6);
-  c.max_neighbors = 2;   // far too few: the list must grow and rebuild
+  c.neighbor.max_neighbors = 2;   // far too few: the list must grow and rebuild
   Engine e(c, random_packing(1500, 3e-6, 3e-6, 3e-6, 3));
   EXPECT_GT(e.max_neighbors(), 2);
   expect_same(listed_pairs(e), brute_force(e));
@@ -100,7 +100,7 @@ TEST(NeighborList, MatchesBruteForceInADensePackingAndGrowsOnOverflow) {
 
 TEST(NeighborList, MatchesBruteForceAfterStepsAndReorders) {
   Config c = packing_config(true, 5e-6, 5e-6);
-  c.skin = 5e-9;   // rebuild often
+  c.neighbor.skin = 5e-9;   // rebuild often
   Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
   const long long r0 = e.rebuilds();
   for (int i = 0; i < 200; ++i) e.step();
@@ -139,14 +139,14 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
 // The peer scene's settings, cut to its lowest 2 um.
 Config peer_cut(const char* list) {
   Config c;
-  c.neighbor_list = list;
-  c.scene_file = peer_data_path();
-  c.max_z = 2e-6;
-  c.gz = -1e7;
-  c.drag = false;
-  c.bridge_enabled = false;
-  c.dt_fixed = 5e-9;
-  c.progress = false;
+  c.neighbor.list = list;
+  c.scene.file = peer_data_path();
+  c.scene.max_z = 2e-6;
+  c.gravity.gz = -1e7;
+  c.fluid.drag = false;
+  c.bridge.enabled = false;
+  c.time.dt = 5e-9;
+  c.run.progress = false;
   return c;
 }
 
@@ -189,8 +189,8 @@ TEST_P(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
   auto& st = e.store();
   st.x.pull();
   for (Index i = 0; i < e.size(); ++i) {
-    double x = st.x[i] + c.lx / 3;
-    if (x >= c.lx) x -= c.lx;
+    double x = st.x[i] + c.box.lx / 3;
+    if (x >= c.box.lx) x -= c.box.lx;
     st.x[i] = Real(x);
   }
   st.x.push();
@@ -242,8 +242,8 @@ TEST(PairForces, NewtonThirdLawAndAngularMomentumForEveryPairTerm) {
   // torque (it only stops rotation) and the plate is off, so sum F = 0 and
   // sum (r x F + T) = 0 up to summation rounding.
   Config c = packing_config(false, 4e-6, 4e-6);
-  c.bridge_enabled = true;
-  c.medium = "air";
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";
   Engine e(c, random_packing(300, 4e-6, 4e-6, 4e-6, 9, 0.2e-6, 0.3e-6, 0.05));
   for (int i = 0; i < 50; ++i) e.step();
   e.compute_forces();
@@ -258,11 +258,11 @@ TEST(PairForces, NewtonThirdLawAndAngularMomentumForEveryPairTerm) {
 
 TEST(PairForces, TwoParticlesFeelExactlyOppositeForces) {
   Config c = bare();
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
-  c.bridge_enabled = true;
-  c.medium = "air";
-  c.dt_fixed = 1e-10;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";
+  c.time.dt = 1e-10;
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int trial = 0; trial < 20; ++trial) {
@@ -285,8 +285,8 @@ TEST(PairForces, TwoParticlesFeelExactlyOppositeForces) {
 
 TEST(PairForces, CoincidentCentresGiveAFiniteDefinedForce) {
   Config c = bare();
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
   Scene s;
   add(s, 3e-6, 3e-6, 3e-6);
   add(s, 3e-6, 3e-6, 3e-6);
@@ -306,7 +306,7 @@ TEST(NeighborList, HalfAndFullListsMatchBruteForce) {
   for (const char* kind : {"full", "half"}) {
     if (std::string(kind) == "half" && !half_list_supported()) continue;
     Config c = packing_config(true, 4e-6, 4e-6);
-    c.neighbor_list = kind;
+    c.neighbor.list = kind;
     Engine e(c, random_packing(500, 4e-6, 4e-6, 3e-6, 21));
     EXPECT_EQ(e.half_list(), std::string(kind) == "half");
     expect_same(listed_pairs(e), brute_force(e));
@@ -316,14 +316,14 @@ TEST(NeighborList, HalfAndFullListsMatchBruteForce) {
 TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
   if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
   Config c = packing_config(true, 4e-6, 4e-6);
-  c.bridge_enabled = true;
-  c.medium = "air";
-  c.wall = true;
-  c.rolling_friction = 0.3e-3;
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";
+  c.wall.enabled = true;
+  c.material.rolling_friction = 0.3e-3;
   const Scene s = random_packing(400, 4e-6, 4e-6, 3e-6, 17, 0.2e-6, 0.3e-6, 0.05);
-  c.neighbor_list = "full";
+  c.neighbor.list = "full";
   Engine full(c, s);
-  c.neighbor_list = "half";
+  c.neighbor.list = "half";
   Engine half(c, s);
   for (int step = 0; step < 30; ++step) {
     full.step();
@@ -348,14 +348,14 @@ TEST(Scenes, TiledFileSceneFillsTheLargerBoxWithoutNewOverlaps) {
   // copies neither sit on each other nor change any contact.
   Config c = peer_cut("full");
   Engine one(c, make_scene(c));
-  c.tile_x = 2;
-  c.tile_y = 3;
+  c.scene.tile_x = 2;
+  c.scene.tile_y = 3;
   const Scene s = make_scene(c);
-  EXPECT_EQ(s.lx, 2 * c.lx);
-  EXPECT_EQ(s.ly, 3 * c.ly);
+  EXPECT_EQ(s.lx, 2 * c.box.lx);
+  EXPECT_EQ(s.ly, 3 * c.box.ly);
   Engine six(c, s);
   EXPECT_EQ(six.size(), 6 * one.size());
   EXPECT_EQ(six.last_pair().contacts, 6 * one.last_pair().contacts);
   EXPECT_NEAR(six.last_pair().max_overlap_ratio, one.last_pair().max_overlap_ratio, 1e-12);
-  EXPECT_EQ(six.config().lx, 2 * c.lx);
+  EXPECT_EQ(six.config().box.lx, 2 * c.box.lx);
 }

@@ -122,7 +122,7 @@ TEST(SymmetricTop, PrecessesAtTheAnalyticRate) {
   // L at |L| / I1.
   const double I = 1e-26, I3 = 2e-26, w1 = 3e4, w3 = 1e4;
   Config c = bare();
-  c.dt_fixed = 1e-3 / std::hypot(w1, w3);   // |omega| dt = 1e-3
+  c.time.dt = 1e-3 / std::hypot(w1, w3);   // |omega| dt = 1e-3
   const double q0[4] = {1, 0, 0, 0}, w[3] = {w1, 0, w3};
   Engine e(c, one_body(top_shape(I, I, I3), 5e-6, 5e-6, 5e-6, q0, w));
   const Eigen::Vector3d L(I * w1, 0, I3 * w3);
@@ -170,7 +170,7 @@ TopRun asymmetric_top(double wdt, int steps) {
   const double w[3] = {2e4, 1e3, 1.5e4};   // near the unstable middle axis: a hard case
   const double wn = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
   Config c = bare();
-  c.dt_fixed = wdt / wn;
+  c.time.dt = wdt / wn;
   const double q0[4] = {0.9, 0.1, -0.3, 0.2};
   Engine e(c, one_body(top_shape(I1, I2, I3), 5e-6, 5e-6, 5e-6, q0, w));
   auto energy_L = [&](double& E, Eigen::Vector3d& L) {
@@ -257,10 +257,10 @@ Scene platelet_with_spheres(double tilt) {
 
 TEST(RigidReduce, EqualsABruteForceSumOverConstituents) {
   Config c = bare();
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
-  c.rolling_friction = 0.3e-3;
-  c.dt_fixed = 1e-10;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
+  c.material.rolling_friction = 0.3e-3;
+  c.time.dt = 1e-10;
   Engine e(c, platelet_with_spheres(0.3));
   for (int i = 0; i < 20; ++i) e.step();
   e.compute_forces();
@@ -299,13 +299,13 @@ TEST(Platelet, TerminalVelocityUnderDragAndGravityWithoutSpuriousSpin) {
   // constituents are symmetric about the centre, so a tilted platelet gets no torque.
   const Shape sh = make_platelet(12, 1, kR, kRho);
   Config c = bare();
-  c.gravity = true;
-  c.drag = true;
-  c.dt_fixed = 0;
+  c.gravity.enabled = true;
+  c.fluid.drag = true;
+  c.time.dt = 0;
   const double tilt = 0.6;
   const double q[4] = {std::cos(tilt / 2), 0, std::sin(tilt / 2), 0};
   Engine e(c, one_body(sh, 5e-6, 5e-6, 50e-6, q));
-  const double C = sh.size() * 6 * kPi * c.viscosity_water * kR, tau = sh.mass / C;
+  const double C = sh.size() * 6 * kPi * c.fluid.viscosity_water * kR, tau = sh.mass / C;
   while (e.time() < 30 * tau) e.step();
   const Snapshot s = e.snapshot();
   const double vt = sh.mass * 9.81 / C;
@@ -320,15 +320,15 @@ TEST(Platelet, TerminalVelocityUnderDragAndGravityWithoutSpuriousSpin) {
 TEST(Platelet, DroppedFlatComesToRestFlatOnThePlate) {
   const Shape sh = make_platelet(8, 1, kR, kRho);
   Config c = bare();
-  c.gravity = true;
-  c.gz = -1e3;
-  c.wall = true;
-  c.friction = 0.2;
-  c.rolling_friction = 0.3e-3;
-  c.contact_viscosity = 0.1;
-  c.drag = true;
-  c.medium = "air";
-  c.dt_fixed = 0;
+  c.gravity.enabled = true;
+  c.gravity.gz = -1e3;
+  c.wall.enabled = true;
+  c.material.friction = 0.2;
+  c.material.rolling_friction = 0.3e-3;
+  c.material.contact_viscosity = 0.1;
+  c.fluid.drag = true;
+  c.fluid.medium = "air";
+  c.time.dt = 0;
   const double q[4] = {1, 0, 0, 0};
   const double v[3] = {2e-4, 0, 0};
   Engine e(c, one_body(sh, 5e-6, 5e-6, kR + 0.05e-6, q, nullptr, v));
@@ -355,8 +355,8 @@ TEST(Platelet, ConstituentsOfOneBodyNeverInteract) {
   Shape sh = shape_from_spheres({-1.5 * kR, 0, 1.5 * kR, 0}, {0, 0, 0, 1.5 * kR}, {0, 0, 0, 0}, {kR, kR, kR, kR},
                                 kRho, "overlapping");
   Config c = bare();
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
   const double q[4] = {1, 0, 0, 0};
   {
     Engine e(c, one_body(sh, 5e-6, 5e-6, 5e-6, q));
@@ -369,7 +369,7 @@ TEST(Platelet, ConstituentsOfOneBodyNeverInteract) {
   }
   // Two such bodies pressed together: only pairs across the bodies act, and the body force
   // equals the Hertz sum over those pairs (friction off, at rest).
-  c.friction = 0;
+  c.material.friction = 0;
   Scene s = one_body(sh, 5e-6, 5e-6, 5e-6, q);
   BodyInit b2 = s.bodies[0];
   b2.z = 5e-6 + 1.8 * kR;
@@ -382,7 +382,7 @@ TEST(Platelet, ConstituentsOfOneBodyNeverInteract) {
   nl.count.pull();
   for (Index i = 0; i < e.size(); ++i)
     for (Index k = 0; k < nl.count[i]; ++k) ASSERT_NE(st.body[nl.nbr[k * e.size() + i]], st.body[i]);
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   double fz = 0;
   for (Index i = 0; i < e.size(); ++i)
     for (Index j = 0; j < e.size(); ++j) {
@@ -422,14 +422,14 @@ TEST(Platelet, RollingResistanceStopsASpinWithoutReversingIt) {
   // the plate's normal force, against omega) brings it to rest and never turns it back.
   const Shape sh = make_platelet(8, 1, kR, kRho);
   Config c = bare();
-  c.wall = true;
-  c.gravity = true;
-  c.gz = -1e3;
-  c.rolling_friction = 1e-8;   // small, so that the stop takes many steps (0.3e-3 m stops it in one)
-  c.contact_viscosity = 0.1;
-  c.dt_fixed = 0;
+  c.wall.enabled = true;
+  c.gravity.enabled = true;
+  c.gravity.gz = -1e3;
+  c.material.rolling_friction = 1e-8;   // small, so that the stop takes many steps (0.3e-3 m stops it in one)
+  c.material.contact_viscosity = 0.1;
+  c.time.dt = 0;
   const double q[4] = {1, 0, 0, 0}, w[3] = {0, 0, 200.0};
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   const double h_eq = std::pow(sh.mass * 1e3 / sh.size() / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);
   Engine e(c, one_body(sh, 5e-6, 5e-6, kR - h_eq, q, w));
   double prev = 200, t_stop = -1;
@@ -443,7 +443,7 @@ TEST(Platelet, RollingResistanceStopsASpinWithoutReversingIt) {
     prev = s.bwz[0];
   }
   // Deceleration bound: mu_roll m g / I_z; the spin stops within the time that predicts.
-  const double decel = c.rolling_friction * sh.mass * 1e3 / sh.inertia[2];
+  const double decel = c.material.rolling_friction * sh.mass * 1e3 / sh.inertia[2];
   ASSERT_GT(t_stop, 0) << "never stopped";
   EXPECT_LT(t_stop, 1.5 * 200 / decel);
   EXPECT_GT(t_stop, 0.5 * 200 / decel);

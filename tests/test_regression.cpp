@@ -29,22 +29,22 @@ constexpr bool kDouble = sizeof(Real) == 8;
 
 Config regression_config() {
   Config c;
-  c.scene_kind = "filament";
-  c.lx = 7e-6;
-  c.ly = 7e-6;
-  c.lz = 5e-6;
-  c.bins = 3;
-  c.aspect_ratio = 5;
-  c.phi_platelets = 0.2;
-  c.phi_spheres = 0.3;
-  c.seed = 3;
-  c.youngs_modulus = 1e8;
-  c.bridge_pairs = "one_dried";
-  c.front_speed = 4.0;     // the front dries the top 4 um within the 2000 steps
-  c.front_start = -1;
-  c.drying = true;
-  c.dt_fixed = 5e-10;
-  c.progress = false;
+  c.scene.kind = "filament";
+  c.box.lx = 7e-6;
+  c.box.ly = 7e-6;
+  c.filament.lz = 5e-6;
+  c.filament.bins = 3;
+  c.platelet.aspect_ratio = 5;
+  c.filament.phi_platelets = 0.2;
+  c.filament.phi_spheres = 0.3;
+  c.filament.seed = 3;
+  c.material.youngs_modulus = 1e8;
+  c.bridge.pairs = "one_dried";
+  c.drying.front_speed = 4.0;     // the front dries the top 4 um within the 2000 steps
+  c.drying.front_start = -1;
+  c.drying.enabled = true;
+  c.time.dt = 5e-10;
+  c.run.progress = false;
   return c;
 }
 
@@ -125,7 +125,7 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
     // the first dried layers act from step 300), 3.5e-3 after 600 and 0.5 after 2000 (measured).
     // So float is compared after 400 steps, double after 400 and 2000.
     if (!kDouble && id >= kLater) continue;
-    const double dx = std::max({image(g.x - r.x, c.lx), image(g.y - r.y, c.ly), std::abs(g.z - r.z)}) / kR;
+    const double dx = std::max({image(g.x - r.x, c.box.lx), image(g.y - r.y, c.box.ly), std::abs(g.z - r.z)}) / kR;
     const double df = std::max({std::abs(g.fx - r.fx), std::abs(g.fy - r.fy), std::abs(g.fz - r.fz)}) / fmax;
     max_dx = std::max(max_dx, dx);
     max_df = std::max(max_df, df);
@@ -153,15 +153,15 @@ TEST(Regression, FilamentRveMatchesTheStoredReferenceWithinThePrecision) {
 TEST(Regression, TheHalfAndTheFullListAgreeOnTheHost) {
   if (kOffload) GTEST_SKIP() << "the half list is host-only";
   Config half = regression_config(), full = regression_config();
-  half.neighbor_list = "half";
-  full.neighbor_list = "full";
+  half.neighbor.list = "half";
+  full.neighbor.list = "full";
   const auto a = run_once(half), b = run_once(full);
   ASSERT_EQ(a.size(), b.size());
   double dx = 0, df = 0, fmax = 0;
   for (const auto& [id, r] : a) {
     const Row& g = b.at(id);
     if (!kDouble && id >= kLater) continue;
-    dx = std::max({dx, image(g.x - r.x, half.lx), image(g.y - r.y, half.ly), std::abs(g.z - r.z)});
+    dx = std::max({dx, image(g.x - r.x, half.box.lx), image(g.y - r.y, half.box.ly), std::abs(g.z - r.z)});
     df = std::max({df, std::abs(g.fx - r.fx), std::abs(g.fy - r.fy), std::abs(g.fz - r.fz)});
     fmax = std::max({fmax, std::abs(r.fx), std::abs(r.fy), std::abs(r.fz)});
   }

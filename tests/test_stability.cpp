@@ -20,24 +20,24 @@ struct Collision {
 // Two spheres head-on at relative speed v with the adaptive step; periodic: across x = 0.
 Collision collide(double E, double v, bool across_boundary) {
   Config c = bare();
-  c.youngs_modulus = E;
-  c.dt_fixed = 0;
-  c.safety = 0.005;
-  c.dt_max = 1e-6;
+  c.material.youngs_modulus = E;
+  c.time.dt = 0;
+  c.time.safety = 0.005;
+  c.time.dt_max = 1e-6;
   Scene s;
   // Centred on x = 0 (also in the open box): a float position resolves the tiny steps of a
   // stiff contact only near the origin.
   const double gap = 1e-9, x0 = 0.0;
   if (across_boundary) {
-    c.periodic = true;
-    c.lx = c.ly = 6e-6;
+    c.box.periodic = true;
+    c.box.lx = c.box.ly = 6e-6;
   }
-  add(s, x0 - kR - gap / 2 + (across_boundary ? c.lx : 0.0), 3e-6, 3e-6, v / 2);
+  add(s, x0 - kR - gap / 2 + (across_boundary ? c.box.lx : 0.0), 3e-6, 3e-6, v / 2);
   add(s, x0 + kR + gap / 2, 3e-6, 3e-6, -v / 2);
   Engine e(c, s);
   auto overlap = [&](const Snapshot& q) {
     double d = q.x[1] - q.x[0];
-    if (across_boundary) d -= c.lx * std::round(d / c.lx);
+    if (across_boundary) d -= c.box.lx * std::round(d / c.box.lx);
     return 2 * kR - std::abs(d);
   };
   const ContactPass p = pass_through_contact(e, overlap, 2000000);
@@ -83,9 +83,9 @@ TEST(Stability, CollisionAcrossThePeriodicBoundaryEqualsOneInsideTheBox) {
 
 TEST(Stability, ParticlesCrossingTheBoxInOneStepAreWrapped) {
   Config c = bare();
-  c.periodic = true;
-  c.lx = c.ly = 6e-6;
-  c.dt_fixed = 1e-6;
+  c.box.periodic = true;
+  c.box.lx = c.box.ly = 6e-6;
+  c.time.dt = 1e-6;
   Scene s;
   add(s, 5.9e-6, 3e-6, 3e-6, 4.2, -5.0, 0);   // 0.7 and 0.83 of the box per step
   add(s, 1e-6, 1e-6, 1e-6);
@@ -94,9 +94,9 @@ TEST(Stability, ParticlesCrossingTheBoxInOneStepAreWrapped) {
     e.step();
     const Snapshot q = e.snapshot();
     ASSERT_GE(q.x[0], 0);
-    ASSERT_LT(q.x[0], c.lx);
+    ASSERT_LT(q.x[0], c.box.lx);
     ASSERT_GE(q.y[0], 0);
-    ASSERT_LT(q.y[0], c.ly);
+    ASSERT_LT(q.y[0], c.box.ly);
   }
   const Snapshot q = e.snapshot();
   const double x = std::fmod(5.9e-6 + 4.2 * 20e-6, 6e-6), y = std::fmod(3e-6 - 5.0 * 20e-6 + 100 * 6e-6, 6e-6);
@@ -109,15 +109,15 @@ TEST(Stability, StartWithTenPercentOverlapsRelaxesWithoutBlowingUp) {
   // A cubic lattice squeezed so that every neighbour overlaps by 10 % of the radius; with
   // damping the kinetic energy can never exceed the stored elastic energy.
   Config c = bare();
-  c.contact_viscosity = 0.1;
-  c.friction = 0.2;
-  c.dt_fixed = 0;
+  c.material.contact_viscosity = 0.1;
+  c.material.friction = 0.2;
+  c.time.dt = 0;
   const double a = 2 * kR * 0.95;   // h = 0.1 R
   Scene s;
   for (int k = 0; k < 6; ++k)
     for (int j = 0; j < 6; ++j)
       for (int i = 0; i < 6; ++i) add(s, 2e-6 + i * a, 2e-6 + j * a, 2e-6 + k * a);
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   const double h = 2 * kR - a, pairs = 3 * 5 * 36;
   const double elastic = pairs * 2.0 / 5.0 * (2.0 / 3.0 * E_eff * std::sqrt(kR / 2)) * std::pow(h, 2.5);
   Engine e(c, s);
@@ -134,16 +134,16 @@ TEST(Stability, StartWithTenPercentOverlapsRelaxesWithoutBlowingUp) {
 TEST(Stability, DensePackingAtSixtyFourPercentRunsFinite) {
   // FCC at phi = 0.64 (neighbours 5 % apart) with random velocities, friction and the plate.
   Config c = bare();
-  c.periodic = true;
-  c.wall = true;
-  c.gravity = true;
-  c.friction = 0.2;
-  c.rolling_friction = 0.3e-3;
-  c.contact_viscosity = 0.1;
-  c.dt_fixed = 0;
+  c.box.periodic = true;
+  c.wall.enabled = true;
+  c.gravity.enabled = true;
+  c.material.friction = 0.2;
+  c.material.rolling_friction = 0.3e-3;
+  c.material.contact_viscosity = 0.1;
+  c.time.dt = 0;
   const double d = 2 * kR * std::cbrt(0.7405 / 0.64), a = d * std::sqrt(2.0);
   const int n = 6;
-  c.lx = c.ly = n * a;
+  c.box.lx = c.box.ly = n * a;
   Scene s;
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(-1, 1);
@@ -169,16 +169,16 @@ TEST(Stability, PlateletOfAspectRatioFiftyLandsFlat) {
   const Shape sh = make_platelet(50, 1, kR, kRho);
   EXPECT_GT(sh.size(), 1500u);   // D = 25 um
   Config c = bare();
-  c.periodic = true;
-  c.lx = c.ly = 40e-6;
-  c.gravity = true;
-  c.gz = -1e3;
-  c.wall = true;
-  c.friction = 0.2;
-  c.contact_viscosity = 0.1;
-  c.drag = true;
-  c.medium = "air";
-  c.dt_fixed = 0;
+  c.box.periodic = true;
+  c.box.lx = c.box.ly = 40e-6;
+  c.gravity.enabled = true;
+  c.gravity.gz = -1e3;
+  c.wall.enabled = true;
+  c.material.friction = 0.2;
+  c.material.contact_viscosity = 0.1;
+  c.fluid.drag = true;
+  c.fluid.medium = "air";
+  c.time.dt = 0;
   Scene s;
   s.shapes.push_back(sh);
   BodyInit b;
@@ -199,9 +199,9 @@ TEST(Stability, PlateletOfAspectRatioFiftyLandsFlat) {
 
 TEST(Stability, ZeroAndHugeBridgeVolumes) {
   Config c = bare();
-  c.bridge_enabled = true;
-  c.medium = "air";
-  c.bridge_volume = 0;   // no bridge at all: the bridge-free kernel runs
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";
+  c.bridge.volume = 0;   // no bridge at all: the bridge-free kernel runs
   Scene s;
   add(s, 2e-6, 2e-6, 2e-6);
   add(s, 2e-6 + 2 * kR + 1e-9, 2e-6, 2e-6);
@@ -212,9 +212,9 @@ TEST(Stability, ZeroAndHugeBridgeVolumes) {
   }
   // V_b = 1e-15 m^3: a rupture distance of 10 um, wider than a small periodic box: refused
   // with the reason.
-  c.bridge_volume = 1e-15;
-  c.periodic = true;
-  c.lx = c.ly = 18e-6;
+  c.bridge.volume = 1e-15;
+  c.box.periodic = true;
+  c.box.lx = c.box.ly = 18e-6;
   try {
     Engine e(c, s);
     ADD_FAILURE() << "accepted a cutoff wider than half the box";
@@ -222,7 +222,7 @@ TEST(Stability, ZeroAndHugeBridgeVolumes) {
     EXPECT_NE(std::string(err.what()).find("box.lx/box.ly"), std::string::npos) << err.what();
   }
   // In an open box it runs: every pair within 10 um attracts, the step adapts, it stays finite.
-  c.periodic = false;
+  c.box.periodic = false;
   Engine e(c, s);
   for (int i = 0; i < 200; ++i) e.step();
   EXPECT_TRUE(std::isfinite(e.snapshot().x[0]));

@@ -16,12 +16,12 @@ namespace {
 
 Config filament(double phi_pl, double phi_sp, double lz = 30e-6, unsigned seed = 1) {
   Config c;
-  c.scene_kind = "filament";
-  c.lz = lz;
-  c.phi_platelets = phi_pl;
-  c.phi_spheres = phi_sp;
-  c.seed = seed;
-  c.progress = false;
+  c.scene.kind = "filament";
+  c.filament.lz = lz;
+  c.filament.phi_platelets = phi_pl;
+  c.filament.phi_spheres = phi_sp;
+  c.filament.seed = seed;
+  c.run.progress = false;
   return c;
 }
 
@@ -49,9 +49,9 @@ TEST(OrientationFit, RefusesTensorsThatAreNotOrientationTensors) {
   EXPECT_NO_THROW(check_orientation_tensor(Eigen::Matrix3d::Identity() / 3, "iso"));
   // Through the configuration: a bin with a_xx + a_yy + a_zz != 1 is refused.
   Config c = filament(0.1, 0.1);
-  c.a_xx = {0.5};
-  c.a_yy = {0.3};
-  c.a_zz = {0.3};
+  c.filament.a_xx = {0.5};
+  c.filament.a_yy = {0.3};
+  c.filament.a_zz = {0.3};
   EXPECT_THROW(bin_targets(c), ConfigError);
 }
 
@@ -100,7 +100,7 @@ TEST(Filament, FillingFractionsAndTensorsOnThePapersGrid) {
       EXPECT_NEAR(r.phi_platelets, pl, 0.01) << pl << "/" << sp;
       EXPECT_NEAR(r.phi_spheres, sp, 0.01) << pl << "/" << sp;
       EXPECT_EQ(r.densified, pl > 0.25) << pl << "/" << sp;
-      for (int b = 0; b < c.bins; ++b) {
+      for (int b = 0; b < c.filament.bins; ++b) {
         EXPECT_EQ(r.bins[b].placed, r.bins[b].platelets) << "bin " << b + 1 << " keeps its platelets";
         if (r.bins[b].platelets >= 3) EXPECT_LE(r.bins[b].placed_error, 1e-3) << "bin tensor " << pl << "/" << sp;
       }
@@ -109,8 +109,8 @@ TEST(Filament, FillingFractionsAndTensorsOnThePapersGrid) {
       if (s.size() + s.bodies.size() > 0 && pl + sp > 0) {
         Engine e(c, s);
         if (r.densified) {
-          EXPECT_LE(e.last_pair().max_overlap_ratio, c.max_overlap * (1 + 1e-6)) << pl << "/" << sp;
-          EXPECT_LE(r.densify.max_overlap, c.max_overlap) << pl << "/" << sp;
+          EXPECT_LE(e.last_pair().max_overlap_ratio, c.filament.max_overlap * (1 + 1e-6)) << pl << "/" << sp;
+          EXPECT_LE(r.densify.max_overlap, c.filament.max_overlap) << pl << "/" << sp;
           EXPECT_GT(r.densify.max_overlap, 0.0) << "a densified packing touches";
         } else {
           EXPECT_EQ(e.last_pair().max_overlap_ratio, 0.0) << pl << "/" << sp;
@@ -126,19 +126,19 @@ TEST(Filament, DensificationHoldsEveryPlateletsOrientationVector) {
   // would not place them, so compare with the fit: every p is a unit vector whose tensor per
   // bin equals the fit's achieved tensor to rounding).
   Config c = filament(0.3, 0.1);
-  c.max_overlap = 0.002;   // a tighter end than the default, still reached
+  c.filament.max_overlap = 0.002;   // a tighter end than the default, still reached
   FilamentReport r;
   const Scene s = build_filament(c, &r);
   ASSERT_TRUE(r.densified);
   EXPECT_LT(r.densify.start_scale, 1.0);
   EXPECT_LE(r.densify.max_overlap, 0.002);
-  std::vector<std::vector<Eigen::Vector3d>> per(c.bins);
+  std::vector<std::vector<Eigen::Vector3d>> per(c.filament.bins);
   for (const auto& b : s.bodies) {
     const double qn = std::sqrt(b.q[0] * b.q[0] + b.q[1] * b.q[1] + b.q[2] * b.q[2] + b.q[3] * b.q[3]);
     EXPECT_NEAR(qn, 1.0, 1e-12);
-    per[std::min(c.bins - 1, int(b.z / (c.lz / c.bins)))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
+    per[std::min(c.filament.bins - 1, int(b.z / (c.filament.lz / c.filament.bins)))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
   }
-  for (int b = 0; b < c.bins; ++b)
+  for (int b = 0; b < c.filament.bins; ++b)
     EXPECT_LE((orientation_tensor(per[b]) - r.bins[b].achieved).norm(), 1e-12) << "bin " << b + 1;
   Engine e(c, s);
   EXPECT_LE(e.last_pair().max_overlap_ratio, 0.002 * (1 + 1e-6));
@@ -157,12 +157,12 @@ TEST(Filament, PlateletCentresLieInTheirBinsWithTheBinsTensor) {
   FilamentReport r;
   const Scene s = build_filament(c, &r);
   const auto targets = bin_targets(c);
-  std::vector<std::vector<Eigen::Vector3d>> per(c.bins);
+  std::vector<std::vector<Eigen::Vector3d>> per(c.filament.bins);
   for (const auto& b : s.bodies) {
-    const int bin = std::min(c.bins - 1, int(b.z / (c.lz / c.bins)));
+    const int bin = std::min(c.filament.bins - 1, int(b.z / (c.filament.lz / c.filament.bins)));
     per[bin].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
   }
-  for (int b = 0; b < c.bins; ++b) {
+  for (int b = 0; b < c.filament.bins; ++b) {
     EXPECT_EQ(int(per[b].size()), r.bins[b].platelets) << "bin " << b + 1;
     EXPECT_LE((orientation_tensor(per[b]) - targets[b]).norm(), 1e-3) << "bin " << b + 1;
   }
@@ -188,7 +188,7 @@ TEST(Filament, SameSeedSameSceneOtherSeedOtherScene) {
 
 TEST(Filament, ImpossibleRequestsFailEarlyWithAReason) {
   Config small = filament(0.1, 0.1);
-  small.lx = 4e-6;   // narrower than a 6 um platelet
+  small.box.lx = 4e-6;   // narrower than a 6 um platelet
   try {
     build_filament(small);
     ADD_FAILURE() << "built a platelet wider than the box";
@@ -200,8 +200,8 @@ TEST(Filament, ImpossibleRequestsFailEarlyWithAReason) {
   // Platelets that cannot pack with their orientations held (0.6 of aspect-ratio-12 discs,
   // 7 bins in a 30 um RVE): densification gives up with a message, not a silent shortfall.
   Config jam = filament(0.6, 0.0);
-  jam.densify_iterations = 3000;
-  jam.max_attempts = 2000;
+  jam.filament.densify_iterations = 3000;
+  jam.filament.max_attempts = 2000;
   try {
     build_filament(jam);
     ADD_FAILURE() << "phi_Pl = 0.6 should not pack";
@@ -271,7 +271,7 @@ TEST(Filament, SpinAboutPDrawnUniformFlatOrInTheXzPlane) {
   EXPECT_NEAR(uniform_ratio / count, 2 / M_PI, 0.05);
   // A filament built with "flat" keeps p's tensor and has every normal at the bound.
   Config c = filament(0.1, 0.0, 30e-6);
-  c.spin = "flat";
+  c.platelet.spin = "flat";
   const Scene s = build_filament(c);
   ASSERT_GT(s.bodies.size(), 20u);
   for (const auto& b : s.bodies) {
@@ -286,7 +286,7 @@ TEST(Filament, PlateletsTooTallForTheirBinsNameTheSmallestHeightThatBuilds) {
   // is 1.4 um, and the outer bins' tilted platelets do not fit between the plate and their
   // bin. The error names the first of 1.25^k x 10 um that builds (20 um builds: measured).
   Config c = filament(0.2, 0.3, 10e-6);
-  c.max_attempts = 5000;
+  c.filament.max_attempts = 5000;
   std::string msg;
   try {
     build_filament(c);
@@ -300,9 +300,9 @@ TEST(Filament, PlateletsTooTallForTheirBinsNameTheSmallestHeightThatBuilds) {
   EXPECT_GT(lz, 10e-6);
   EXPECT_LE(lz, 20e-6 * 1.0001);
   Config ok = c;
-  ok.lz = lz;
+  ok.filament.lz = lz;
   EXPECT_NO_THROW(build_filament(ok));
   Config below = c;
-  below.lz = lz / 1.25;
-  if (below.lz > 10e-6 * 1.0001) EXPECT_THROW(build_filament(below), ConfigError);
+  below.filament.lz = lz / 1.25;
+  if (below.filament.lz > 10e-6 * 1.0001) EXPECT_THROW(build_filament(below), ConfigError);
 }

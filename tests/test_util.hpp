@@ -32,18 +32,18 @@ inline double sphere_mass(double R = kR, double rho = kRho) { return 4.0 / 3.0 *
 // Every force term off, no box, a fixed tiny step: tests switch on what they check.
 inline Config bare() {
   Config c;
-  c.scene_kind = "file";
-  c.periodic = false;
-  c.gravity = false;
-  c.drag = false;
-  c.wall = false;
-  c.bridge_enabled = false;
-  c.friction = 0;
-  c.rolling_friction = 0;
-  c.contact_viscosity = 0;
-  c.dt_fixed = 1e-11;
-  c.skin = 2e-8;
-  c.progress = false;
+  c.scene.kind = "file";
+  c.box.periodic = false;
+  c.gravity.enabled = false;
+  c.fluid.drag = false;
+  c.wall.enabled = false;
+  c.bridge.enabled = false;
+  c.material.friction = 0;
+  c.material.rolling_friction = 0;
+  c.material.contact_viscosity = 0;
+  c.time.dt = 1e-11;
+  c.neighbor.skin = 2e-8;
+  c.run.progress = false;
   return c;
 }
 

@@ -21,14 +21,14 @@ struct Impact {
 // unless eta > 0. Contact start and end are interpolated between steps.
 Impact head_on(double v, double eta, bool plate, double steps_per_contact = 4000) {
   Config c = bare();
-  c.contact_viscosity = eta;
-  c.wall = plate;
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  c.material.contact_viscosity = eta;
+  c.wall.enabled = plate;
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   const double m = sphere_mass();
   const double meff = plate ? m : m / 2, Reff = plate ? kR : kR / 2;
   const double k = 2.0 / 3.0 * E_eff * std::sqrt(Reff);
   const double hmax = std::pow(5 * meff * v * v / (4 * k), 0.4);
-  c.dt_fixed = 2.94 * hmax / v / steps_per_contact;
+  c.time.dt = 2.94 * hmax / v / steps_per_contact;
   Scene s;
   const double gap = 2e-10;
   if (plate) {
@@ -100,9 +100,9 @@ constexpr double kEtaDamped = 0.1;   // Pa s, the damped pair's contact viscosit
 // starts at a different point within a step.
 Impact damped_head_on(double safety, double phase, double eta = kEtaDamped) {
   Config c = bare();
-  c.contact_viscosity = eta;
-  c.dt_fixed = 0;
-  c.safety = safety;
+  c.material.contact_viscosity = eta;
+  c.time.dt = 0;
+  c.time.safety = safety;
   const double v = 0.1;
   Scene s0;
   add(s0, -kR - 1e-10, 5e-6, 5e-6, v / 2);
@@ -224,17 +224,17 @@ struct Incline {
 // Rolling resistance locks its rotation, so it behaves like a block.
 Incline incline(double tan_alpha, double T) {
   Config c = bare();
-  c.wall = true;
-  c.gravity = true;
-  c.friction = 0.2;
-  c.rolling_friction = 0.3e-3;
-  c.contact_viscosity = 0.1;
-  c.dt_fixed = 0;
-  c.safety = 0.02;
+  c.wall.enabled = true;
+  c.gravity.enabled = true;
+  c.material.friction = 0.2;
+  c.material.rolling_friction = 0.3e-3;
+  c.material.contact_viscosity = 0.1;
+  c.time.dt = 0;
+  c.time.safety = 0.02;
   const double g = 1e3, a = std::atan(tan_alpha);
-  c.gx = g * std::sin(a);
-  c.gz = -g * std::cos(a);
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  c.gravity.gx = g * std::sin(a);
+  c.gravity.gz = -g * std::cos(a);
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   const double m = sphere_mass();
   const double h_eq = std::pow(m * g * std::cos(a) / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);
   Scene s;
@@ -261,9 +261,9 @@ Incline incline(double tan_alpha, double T) {
   auto& st = e.store();
   st.wzx.pull(); st.wzy.pull(); st.wzz.pull();
   const double h = kR - q.z[0];
-  const double kt = 8.0 / 3.0 * (c.youngs_modulus / (2 * (1 + c.poisson_ratio))) * std::sqrt(kR * h);
+  const double kt = 8.0 / 3.0 * (c.material.youngs_modulus / (2 * (1 + c.material.poisson_ratio))) * std::sqrt(kR * h);
   const double z = std::sqrt(double(st.wzx[0]) * st.wzx[0] + double(st.wzy[0]) * st.wzy[0] + double(st.wzz[0]) * st.wzz[0]);
-  out.spring_over_limit = kt * z / (c.friction * m * g * std::cos(a));
+  out.spring_over_limit = kt * z / (c.material.friction * m * g * std::cos(a));
   return out;
 }
 
@@ -289,15 +289,15 @@ TEST(Friction, SphereOnInclineSlidesAboveItWithCoulombDeceleration) {
 
 TEST(Rolling, RollingSphereIsBroughtToRestAndStaysAtRest) {
   Config c = bare();
-  c.wall = true;
-  c.gravity = true;
-  c.gz = -1e3;
-  c.friction = 0.2;
-  c.rolling_friction = 0.3e-3;
-  c.contact_viscosity = 0.1;
-  c.dt_fixed = 0;
+  c.wall.enabled = true;
+  c.gravity.enabled = true;
+  c.gravity.gz = -1e3;
+  c.material.friction = 0.2;
+  c.material.rolling_friction = 0.3e-3;
+  c.material.contact_viscosity = 0.1;
+  c.time.dt = 0;
   const double m = sphere_mass();
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   const double h_eq = std::pow(m * 1e3 / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);
   const double v0 = 0.005;
   Scene s;
@@ -335,11 +335,11 @@ TEST(Rolling, RollingSphereIsBroughtToRestAndStaysAtRest) {
 
 TEST(Rolling, NoNaNAtZeroAngularVelocity) {
   Config c = bare();
-  c.wall = true;
-  c.gravity = true;
-  c.rolling_friction = 0.3e-3;
-  c.friction = 0.2;
-  c.dt_fixed = 1e-9;
+  c.wall.enabled = true;
+  c.gravity.enabled = true;
+  c.material.rolling_friction = 0.3e-3;
+  c.material.friction = 0.2;
+  c.time.dt = 1e-9;
   Scene s;
   add(s, 5e-6, 5e-6, kR * 0.999);
   Engine e(c, s);
@@ -354,12 +354,12 @@ TEST(Rolling, NoNaNAtZeroAngularVelocity) {
 TEST(LiquidBridge, ForceAgainstSeparationEqualsRichefeu) {
   const double Ri = 0.25e-6, Rj = 0.4e-6;
   Config c = bare();
-  c.bridge_enabled = true;
-  c.medium = "air";
-  const double Vb = c.bridge_volume, kappa = 2 * M_PI * c.surface_tension;
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";
+  const double Vb = c.bridge.volume, kappa = 2 * M_PI * c.bridge.surface_tension;
   const double lambda = 0.9 * std::sqrt(Vb * (Ri + Rj) / (2 * (Rj / Ri) * Ri * Rj));
   const double drupt = std::cbrt(Vb), kR_ = kappa * std::sqrt(Ri * Rj);
-  const double E_eff = c.youngs_modulus / (1 - c.poisson_ratio * c.poisson_ratio);
+  const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   for (double delta : {-0.02 * Ri, -1e-12, 0.0, 0.1 * drupt, 0.5 * drupt, 0.98 * drupt, 1.02 * drupt, 3 * drupt}) {
     Scene s;
     add(s, 2e-6, 5e-6, 5e-6, 0, 0, 0, 0, 0, 0, Ri);
@@ -385,24 +385,24 @@ TEST(LiquidBridge, ForceAgainstSeparationEqualsRichefeu) {
 
 TEST(LiquidBridge, ActsOnlyBetweenDriedParticles) {
   Config c = bare();
-  c.bridge_enabled = true;
-  c.medium = "water";   // all wet: no bridge
+  c.bridge.enabled = true;
+  c.fluid.medium = "water";   // all wet: no bridge
   Scene s;
   add(s, 2e-6, 5e-6, 5e-6);
   add(s, 2e-6 + 2 * kR + 1e-9, 5e-6, 5e-6);
   Engine wet(c, s);
   EXPECT_EQ(wet.snapshot().fx[0], 0.0);
-  c.medium = "air";
+  c.fluid.medium = "air";
   Engine dry(c, s);
   EXPECT_GT(dry.snapshot().fx[0], 0.0);
 }
 
 TEST(Drag, TerminalVelocityMatchesStokesWithStepsFarLongerThanRelaxation) {
   Config c = bare();
-  c.gravity = true;
-  c.drag = true;
-  const double m = sphere_mass(), tau = m / (6 * kPi * c.viscosity_water * kR);
-  c.dt_fixed = 10 * tau;
+  c.gravity.enabled = true;
+  c.fluid.drag = true;
+  const double m = sphere_mass(), tau = m / (6 * kPi * c.fluid.viscosity_water * kR);
+  c.time.dt = 10 * tau;
   Scene s;
   add(s, 5e-6, 5e-6, 5e-6);
   Engine e(c, s);
@@ -413,10 +413,10 @@ TEST(Drag, TerminalVelocityMatchesStokesWithStepsFarLongerThanRelaxation) {
 TEST(Drag, VelocityDecaysExponentiallyAtAnyStep) {
   for (double ratio : {0.01, 1.0, 30.0}) {
     Config c = bare();
-    c.drag = true;
-    c.medium = "air";
-    const double m = sphere_mass(), tau = m / (6 * kPi * c.viscosity_air * kR);
-    c.dt_fixed = ratio * tau;
+    c.fluid.drag = true;
+    c.fluid.medium = "air";
+    const double m = sphere_mass(), tau = m / (6 * kPi * c.fluid.viscosity_air * kR);
+    c.time.dt = ratio * tau;
     Scene s;
     add(s, 5e-6, 5e-6, 5e-6, 1e-3, -2e-3, 0);
     Engine e(c, s);
@@ -436,8 +436,8 @@ TEST(TimeStep, WithoutFrictionHertzAloneSetsTheContactBound) {
   // = 3.5 at nu = 0.25, so the step is sqrt(3.5) = 1.87 times smaller.
   auto step_of = [](double mu) {
     Config c = bare();
-    c.dt_fixed = 0;
-    c.friction = mu;
+    c.time.dt = 0;
+    c.material.friction = mu;
     Scene s;
     add(s, 5e-6, 5e-6, 5e-6);
     add(s, 6e-6, 5e-6, 5e-6);
@@ -447,8 +447,8 @@ TEST(TimeStep, WithoutFrictionHertzAloneSetsTheContactBound) {
   };
   const auto [dt0, c0] = step_of(0);
   const double Reff = kR / 2, meff = sphere_mass() / 2, h_ref = 1e-3 * kR;
-  const double E_eff = c0.youngs_modulus / (1 - c0.poisson_ratio * c0.poisson_ratio);
-  const double want = c0.safety * 2 * kPi * std::sqrt(meff / (E_eff * std::sqrt(Reff * h_ref)));
+  const double E_eff = c0.material.youngs_modulus / (1 - c0.material.poisson_ratio * c0.material.poisson_ratio);
+  const double want = c0.time.safety * 2 * kPi * std::sqrt(meff / (E_eff * std::sqrt(Reff * h_ref)));
   EXPECT_NEAR(dt0 / want, 1.0, kDouble ? 1e-12 : 1e-5);
   const double dt1 = step_of(0.2).first;
   EXPECT_NEAR(dt0 / dt1, std::sqrt(3.5), kDouble ? 1e-12 : 1e-5);
@@ -456,8 +456,8 @@ TEST(TimeStep, WithoutFrictionHertzAloneSetsTheContactBound) {
 
 TEST(TimeStep, ReportsTheActiveBoundAndStaysBoundedWithoutContacts) {
   Config c = bare();
-  c.dt_fixed = 0;
-  c.dt_max = 1e-7;
+  c.time.dt = 0;
+  c.time.dt_max = 1e-7;
   Scene s;
   add(s, 5e-6, 5e-6, 5e-6);
   Engine e(c, s);

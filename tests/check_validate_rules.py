@@ -150,6 +150,32 @@ try:
 except ImportError:
     bad.append("h5py is missing (Debian's python3-h5py)")
 
+# The binder tier's answer: each configuration paired by seed with the scene without binder, and
+# the gap closed per seed. Seed 1 off 0.20, on 0.14: closes 0.06 / 0.15 = 0.4; seed 2 off 0.24,
+# on 0.15: 0.09 / 0.18 = 0.5. A strength row at 0.05 (below a quarter of 0.22) reaches the paste.
+def brun(seed, S, dth, **keys):
+    p = {v.SEED: seed, "binder.enabled": True, "binder.tensile_strength": 3e7}
+    p.update({k.replace("__", "."): x for k, x in keys.items()})
+    return {"params": p, "S": S, "dth": dth, "dphi": 0.1, "folder": "/nonexistent"}
+bres = {"base": {"binder.enabled": True, "binder.tensile_strength": 3e7},
+        "study_keys": ["binder.enabled", "binder.tensile_strength"],
+        "runs": [brun(1, 0.20, 3.0, binder__enabled=False), brun(2, 0.24, 4.0, binder__enabled=False),
+                 brun(1, 0.14, 1.0), brun(2, 0.15, 1.5),
+                 brun(1, 0.05, 0.5, binder__tensile_strength=3e8), brun(2, 0.05, 0.5, binder__tensile_strength=3e8)]}
+bres["base_runs"] = bres["runs"][2:4]
+ba = v.binder_answer(bres)
+if not ba or len(ba["rows"]) != 3:
+    bad.append(f"binder_answer: rows {ba and [r['label'] for r in ba['rows']]}, want off, defaults, strength")
+else:
+    d = ba["rows"][1]
+    if not (abs(d["gap"]["value"] - 0.45) < 1e-12 and abs(d["dS"]["value"] + 0.075) < 1e-12
+            and abs(d["ddth"]["value"] + 2.25) < 1e-12 and abs(ba["S_off"]["value"] - 0.22) < 1e-12):
+        bad.append(f"binder_answer defaults: gap {d['gap']}, dS {d['dS']}, ddth {d['ddth']}; want 0.45, -0.075, -2.25")
+    text = "\n".join(v.binder_lines(ba, [], "f"))
+    if "binder.tensile_strength = 3e+08 reaches the paste's S" not in text:
+        bad.append("binder_lines: the strength row at S = 0.05 should reach the paste's S (0.055)")
+check("binder_answer without binder in the tier", v.binder_answer({**bres, "base": {"binder.enabled": False}}), None)
+
 if bad:
     print("check_validate_rules: FAIL\n  " + "\n  ".join(bad))
     sys.exit(1)

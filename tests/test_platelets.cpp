@@ -319,16 +319,9 @@ TEST(Platelet, TerminalVelocityUnderDragAndGravityWithoutSpuriousSpin) {
 
 TEST(Platelet, DroppedFlatComesToRestFlatOnThePlate) {
   const Shape sh = make_platelet(8, 1, kR, kRho);
-  Config c = bare();
-  c.gravity.enabled = true;
-  c.gravity.gz = -1e3;
-  c.wall.enabled = true;
-  c.material.friction = 0.2;
-  c.material.rolling_friction = 0.3e-3;
-  c.material.contact_viscosity = 0.1;
+  Config c = on_the_plate(-1e3);
   c.fluid.drag = true;
   c.fluid.medium = "air";
-  c.time.dt = 0;
   const double q[4] = {1, 0, 0, 0};
   const double v[3] = {2e-4, 0, 0};
   Engine e(c, one_body(sh, 5e-6, 5e-6, kR + 0.05e-6, q, nullptr, v));

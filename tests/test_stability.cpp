@@ -133,14 +133,8 @@ TEST(Stability, StartWithTenPercentOverlapsRelaxesWithoutBlowingUp) {
 
 TEST(Stability, DensePackingAtSixtyFourPercentRunsFinite) {
   // FCC at phi = 0.64 (neighbours 5 % apart) with random velocities, friction and the plate.
-  Config c = bare();
+  Config c = on_the_plate();
   c.box.periodic = true;
-  c.wall.enabled = true;
-  c.gravity.enabled = true;
-  c.material.friction = 0.2;
-  c.material.rolling_friction = 0.3e-3;
-  c.material.contact_viscosity = 0.1;
-  c.time.dt = 0;
   const double d = 2 * kR * std::cbrt(0.7405 / 0.64), a = d * std::sqrt(2.0);
   const int n = 6;
   c.box.lx = c.box.ly = n * a;

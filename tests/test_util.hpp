@@ -47,6 +47,20 @@ inline Config bare() {
   return c;
 }
 
+// bare() with the plate, gravity, friction, rolling resistance and normal damping at the
+// material's usual values, and the adaptive step: a particle that settles on the plate.
+inline Config on_the_plate(double gz = -9.81) {
+  Config c = bare();
+  c.wall.enabled = true;
+  c.gravity.enabled = true;
+  c.gravity.gz = gz;
+  c.material.friction = 0.2;
+  c.material.rolling_friction = 0.3e-3;
+  c.material.contact_viscosity = 0.1;
+  c.time.dt = 0;
+  return c;
+}
+
 inline void add(Scene& s, double x, double y, double z, double vx = 0, double vy = 0, double vz = 0,
                 double wx = 0, double wy = 0, double wz = 0, double R = kR) {
   const double v[10] = {x, y, z, vx, vy, vz, wx, wy, wz, R};

@@ -223,13 +223,7 @@ struct Incline {
 // A sphere resting on the plate under gravity tilted by alpha (the plate's frame).
 // Rolling resistance locks its rotation, so it behaves like a block.
 Incline incline(double tan_alpha, double T) {
-  Config c = bare();
-  c.wall.enabled = true;
-  c.gravity.enabled = true;
-  c.material.friction = 0.2;
-  c.material.rolling_friction = 0.3e-3;
-  c.material.contact_viscosity = 0.1;
-  c.time.dt = 0;
+  Config c = on_the_plate();
   c.time.safety = 0.02;
   const double g = 1e3, a = std::atan(tan_alpha);
   c.gravity.gx = g * std::sin(a);
@@ -288,14 +282,7 @@ TEST(Friction, SphereOnInclineSlidesAboveItWithCoulombDeceleration) {
 }
 
 TEST(Rolling, RollingSphereIsBroughtToRestAndStaysAtRest) {
-  Config c = bare();
-  c.wall.enabled = true;
-  c.gravity.enabled = true;
-  c.gravity.gz = -1e3;
-  c.material.friction = 0.2;
-  c.material.rolling_friction = 0.3e-3;
-  c.material.contact_viscosity = 0.1;
-  c.time.dt = 0;
+  Config c = on_the_plate(-1e3);
   const double m = sphere_mass();
   const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   const double h_eq = std::pow(m * 1e3 / (2.0 / 3.0 * E_eff * std::sqrt(kR)), 2.0 / 3.0);

@@ -496,10 +496,15 @@ void Engine::step() {
     lap(Stage::Bodies);
   }
   time_ += dt_;
-  // Rebuild when any particle moved more than half the skin. A non-finite displacement
+  // Rebuild once two particles together may have closed the skin: the largest and the second
+  // largest displacement since the last build add up to more than it (a pair's distance changed
+  // by at most the sum of its two displacements). The second is looked for only when the largest
+  // passes half the skin, so a step that cannot rebuild pays nothing. A non-finite displacement
   // skips it: the kick below finds the bad particle and stops the run.
-  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * cfg_.neighbor.skin * cfg_.neighbor.skin)) {
-    rebuild();
+  const double skin = cfg_.neighbor.skin;
+  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * skin * skin)) {
+    const double d1 = std::sqrt(double(disp2));
+    if (d1 >= skin || d1 + std::sqrt(double(second_displacement2(store_.view(), box_, disp2))) > skin) rebuild();
     lap(Stage::Rebuild);
   }
   const StepParams s1 = step_params();   // the front at the new time

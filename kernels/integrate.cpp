@@ -74,6 +74,19 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   return disp2;
 }
 
+Real second_displacement2(ParticleView p, Box box, Real first) {
+  const Index n = p.n;
+  Real below = 0;
+  Index at = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : below) reduction(+ : at)), (below, at), firstprivate(p, box, first))
+  for (Index i = 0; i < n; ++i) {
+    const Real d2 = displacement2(p, i, box);
+    if (d2 >= first) at += 1;
+    else below = d2 > below ? d2 : below;
+  }
+  return at >= 2 ? first : below;
+}
+
 KickOut kick(Features f, ParticleView p, StepParams s) {
   const Index n = p.n;
   const Real h = Real(0.5) * s.dt;

@@ -106,6 +106,11 @@ struct KickOut {
 // kick_drift also writes u, the velocity predicted to the end of the step, for the damping.
 Real kick_drift(Features f, ParticleView p, Box box, StepParams s);
 KickOut kick(Features f, ParticleView p, StepParams s);
+// The second largest squared displacement since the last neighbour build (every particle,
+// constituents too), given the largest, `first`: the largest below it, or `first` itself where
+// two or more particles moved that far. A pair's distance changed by at most the sum of the two
+// largest displacements, so the list holds while their square roots add up to the skin.
+Real second_displacement2(ParticleView p, Box box, Real first);
 // u = v for every particle: forces evaluated outside a step (dt = 0) see the velocity itself.
 void predict_current(ParticleView p);
 

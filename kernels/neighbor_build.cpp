@@ -42,8 +42,11 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
           if (!offset_used(ox, g.nx)) continue;
           const Index x = (cx + ox + g.nx) % g.nx;
           const Index c = cell_index(g, x, y, z);
-          for (Index j = cell_start[c]; j < cell_start[c + 1]; ++j) {
-            if (j == i || (nl.half && j < i)) continue;
+          // A cell's particles are the contiguous indices [start, end); the half list keeps only
+          // j > i, so it starts past i and skips a cell below i without reading it.
+          const Index j0 = cell_start[c], j1 = cell_start[c + 1];
+          for (Index j = nl.half && j0 <= i ? i + 1 : j0; j < j1; ++j) {
+            if (j == i) continue;
             if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
             const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
             const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);

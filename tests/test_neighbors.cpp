@@ -110,6 +110,64 @@ TEST(NeighborList, MatchesBruteForceAfterStepsAndReorders) {
   expect_same(listed_pairs(e), brute_force(e));
 }
 
+// The list holds while the two largest displacements since the build add up to less than the
+// skin: one particle alone may travel the whole skin, two together half of it each.
+TEST(NeighborList, ARebuildWaitsUntilTheTwoLargestDisplacementsCloseTheSkin) {
+  for (const int moving : {1, 2}) {
+    Config c = bare();
+    const double step = c.neighbor.skin / 100;   // displacement per step
+    const double v = step / c.time.dt;
+    Scene s;
+    add(s, 0, 0, 0, v);
+    add(s, 0, 5e-6, 0, moving == 2 ? -v : 0);
+    add(s, 0, 0, 5e-6);
+    Engine e(c, s);
+    const long long r0 = e.rebuilds();
+    // Closed at 100 steps with one moving, at 50 with two; 1 % either side.
+    const int closes = moving == 2 ? 50 : 100;
+    for (int k = 1; k <= closes - 1; ++k) e.step();
+    EXPECT_EQ(e.rebuilds(), r0) << moving << " moving: rebuilt before the skin was closed";
+    e.step();
+    e.step();
+    EXPECT_EQ(e.rebuilds(), r0 + 1) << moving << " moving: not rebuilt once the skin was closed";
+  }
+}
+
+// At every step, every pair within reach of the current positions is in the list, with pairs
+// approaching each other fast enough to close the skin between two steps' checks.
+TEST(NeighborList, EveryPairInReachIsListedAtEveryStep) {
+  Config c = packing_config(true, 4e-6, 4e-6);
+  c.material.friction = 0;
+  c.material.contact_viscosity = 0;
+  c.neighbor.skin = 2e-8;
+  c.time.dt = 1e-10;
+  Engine e(c, random_packing(300, 4e-6, 4e-6, 4e-6, 9, 0.2e-6, 0.3e-6, 40.0));
+  const long long r0 = e.rebuilds();
+  long long checked = 0;
+  for (int step = 0; step < 150; ++step) {
+    e.step();
+    auto& st = e.store();
+    st.x.pull(); st.y.pull(); st.z.pull(); st.radius.pull(); st.id.pull();
+    const std::set<Pair> listed = listed_pairs(e);
+    const Index n = e.size();
+    for (Index i = 0; i < n; ++i)
+      for (Index j = 0; j < n; ++j) {
+        if (i == j) continue;
+        const double dx = min_image(double(st.x[i]) - st.x[j], c.box.lx, true);
+        const double dy = min_image(double(st.y[i]) - st.y[j], c.box.ly, true);
+        const double dz = double(st.z[i]) - st.z[j];
+        const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra();
+        if (dx * dx + dy * dy + dz * dz < rc * rc) {
+          ++checked;
+          ASSERT_TRUE(listed.count({st.id[i], st.id[j]})) << "step " << step << ": pair " << st.id[i] << "-"
+                                                          << st.id[j] << " in reach but not listed";
+        }
+      }
+  }
+  EXPECT_GT(e.rebuilds(), r0 + 10);
+  EXPECT_GT(checked, 1000);
+}
+
 namespace {
 
 // Tangential springs keyed by the ids of the pair (smaller first); plate springs by (id, -1).

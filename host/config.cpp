@@ -309,7 +309,8 @@ void add_config_options(CLI::App& app, Config& c) {
       "wall-clock seconds between checkpoints (DIR/checkpoint.bin); 0: only on SIGINT/SIGTERM")
       ->check(kNonNegative);
   opt("--output.frame_interval", c.output.frame_interval, "simulated time between frames, s (0: first and last)")->check(kNonNegative);
-  opt("--output.series_interval", c.output.series_interval, "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
+  opt("--output.series_interval", c.output.series_interval,
+      "simulated time between series samples, s (0: every 100 steps)")->check(kNonNegative);
   opt("--output.compression", c.output.compression, "gzip level (with shuffle) of run.h5's chunked datasets, 0 to 9 (0: none)")
       ->check(number_check("an integer in [0, 9]", [](double v) { return v >= 0 && v <= 9 && v == std::floor(v); }));
 }
@@ -327,16 +328,19 @@ void validate(const Config& c) {
     if (2 * c.scene.lattice_radius > c.scene.lattice_spacing * 1.5)
       throw ConfigError("scene.lattice_radius: spheres of this radius overlap by more than a third at scene.lattice_spacing");
   }
+  const double lattice_x = c.scene.lattice_nx * c.scene.lattice_spacing;
+  const double lattice_y = c.scene.lattice_ny * c.scene.lattice_spacing;
   if (c.scene.kind == "lattice" && c.box.periodic &&
-      (c.scene.lattice_nx * c.scene.lattice_spacing > c.box.lx * (1 + 1e-9) || c.scene.lattice_ny * c.scene.lattice_spacing > c.box.ly * (1 + 1e-9)))
-  {
+      (lattice_x > c.box.lx * (1 + 1e-9) || lattice_y > c.box.ly * (1 + 1e-9))) {
     char m[256];
-    std::snprintf(m, sizeof m, "scene.lattice_nx/ny: the lattice (%.4g x %.4g m) does not fit the box (box.lx = %.4g, box.ly = %.4g m)",
-                  c.scene.lattice_nx * c.scene.lattice_spacing, c.scene.lattice_ny * c.scene.lattice_spacing, c.box.lx, c.box.ly);
+    std::snprintf(m, sizeof m,
+                  "scene.lattice_nx/ny: the lattice (%.4g x %.4g m) does not fit the box (box.lx = %.4g, box.ly = %.4g m)",
+                  lattice_x, lattice_y, c.box.lx, c.box.ly);
     throw ConfigError(m);
   }
-  if (c.scene.kind == "filament" && c.filament.phi_platelets + c.filament.phi_spheres > 0.74)
-    throw ConfigError("filament.phi_platelets + filament.phi_spheres: " + std::to_string(c.filament.phi_platelets + c.filament.phi_spheres) +
+  const double phi = c.filament.phi_platelets + c.filament.phi_spheres;
+  if (c.scene.kind == "filament" && phi > 0.74)
+    throw ConfigError("filament.phi_platelets + filament.phi_spheres: " + std::to_string(phi) +
                       " is beyond what these shapes can pack (> 0.74)");
   if (c.bridge.needs_contact && !c.bridge.enabled)
     throw ConfigError("bridge.needs_contact: set, but bridge.enabled is false");

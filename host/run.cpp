@@ -304,10 +304,12 @@ class RunSession {
     }
     // Platelet volume for phi: the solid disc of the configured shape.
     double vpl = 0;
-    if (E().body_count() > 0)
-      vpl = (cfg_.platelet.shape_file.empty() ? make_platelet(cfg_.platelet.aspect_ratio, cfg_.platelet.layers, cfg_.platelet.radius, cfg_.material.density)
-                                     : read_shape_csv(cfg_.platelet.shape_file, cfg_.material.density))
-                .mass / cfg_.material.density;
+    if (E().body_count() > 0) {
+      const PlateletConfig& pc = cfg_.platelet;
+      const double rho = cfg_.material.density;
+      vpl = (pc.shape_file.empty() ? make_platelet(pc.aspect_ratio, pc.layers, pc.radius, rho)
+                                   : read_shape_csv(pc.shape_file, rho)).mass / rho;
+    }
     diag_ = std::make_unique<DryingDiagnostics>(E(), cfg_.filament.bins, vpl);
     return -1;
   }

@@ -411,7 +411,8 @@ Scene build_filament_once(const Config& c, FilamentReport* rep) {
     o.sphere_radius = Rs;
     o.sphere_zlo = Rs;
     o.sphere_zhi = lz - Rs;
-    const DensifyReport d = densify(o, scale, c.filament.max_overlap, c.filament.densify_iterations - r.densify.iterations, c.run.progress);
+    const DensifyReport d = densify(o, scale, c.filament.max_overlap,
+                                    c.filament.densify_iterations - r.densify.iterations, c.run.progress);
     for (std::size_t k = 0; k < pl.bodies.size(); ++k) {
       BodyInit& b = pl.bodies[k];
       b.x = o.com[k].x();

@@ -136,7 +136,8 @@ TEST(Filament, DensificationHoldsEveryPlateletsOrientationVector) {
   for (const auto& b : s.bodies) {
     const double qn = std::sqrt(b.q[0] * b.q[0] + b.q[1] * b.q[1] + b.q[2] * b.q[2] + b.q[3] * b.q[3]);
     EXPECT_NEAR(qn, 1.0, 1e-12);
-    per[std::min(c.filament.bins - 1, int(b.z / (c.filament.lz / c.filament.bins)))].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
+    const int bin = std::min(c.filament.bins - 1, int(b.z / (c.filament.lz / c.filament.bins)));
+    per[bin].push_back(orientation_vector(b.q[0], b.q[1], b.q[2], b.q[3]));
   }
   for (int b = 0; b < c.filament.bins; ++b)
     EXPECT_LE((orientation_tensor(per[b]) - r.bins[b].achieved).norm(), 1e-12) << "bin " << b + 1;

@@ -34,20 +34,25 @@ std::set<Pair> listed_pairs(Engine& e) {
   return out;
 }
 
-// Every pair within R_i + R_j + extra + skin of the positions at the last build.
-std::set<Pair> brute_force(Engine& e) {
+// Every pair within R_i + R_j + extra + skin of the positions at the last build (at_build), or
+// within R_i + R_j + extra of the current positions, the pairs the forces need now.
+std::set<Pair> brute_force(Engine& e, bool at_build = true) {
   auto& st = e.store();
-  st.x0.pull(); st.y0.pull(); st.z0.pull(); st.radius.pull(); st.id.pull();
+  auto& px = at_build ? st.x0 : st.x;
+  auto& py = at_build ? st.y0 : st.y;
+  auto& pz = at_build ? st.z0 : st.z;
+  px.pull(); py.pull(); pz.pull(); st.radius.pull(); st.id.pull();
   const Config& c = e.config();
+  const double skin = at_build ? c.neighbor.skin : 0.0;
   std::set<Pair> out;
   const Index n = e.size();
   for (Index i = 0; i < n; ++i)
     for (Index j = 0; j < n; ++j) {
       if (i == j) continue;
-      const double dx = min_image(double(st.x0[i]) - st.x0[j], c.box.lx, c.box.periodic);
-      const double dy = min_image(double(st.y0[i]) - st.y0[j], c.box.ly, c.box.periodic);
-      const double dz = double(st.z0[i]) - st.z0[j];
-      const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra() + c.neighbor.skin;
+      const double dx = min_image(double(px[i]) - px[j], c.box.lx, c.box.periodic);
+      const double dy = min_image(double(py[i]) - py[j], c.box.ly, c.box.periodic);
+      const double dz = double(pz[i]) - pz[j];
+      const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra() + skin;
       if (dx * dx + dy * dy + dz * dz < rc * rc) out.insert({st.id[i], st.id[j]});
     }
   return out;
@@ -146,23 +151,12 @@ TEST(NeighborList, EveryPairInReachIsListedAtEveryStep) {
   long long checked = 0;
   for (int step = 0; step < 150; ++step) {
     e.step();
-    auto& st = e.store();
-    st.x.pull(); st.y.pull(); st.z.pull(); st.radius.pull(); st.id.pull();
     const std::set<Pair> listed = listed_pairs(e);
-    const Index n = e.size();
-    for (Index i = 0; i < n; ++i)
-      for (Index j = 0; j < n; ++j) {
-        if (i == j) continue;
-        const double dx = min_image(double(st.x[i]) - st.x[j], c.box.lx, true);
-        const double dy = min_image(double(st.y[i]) - st.y[j], c.box.ly, true);
-        const double dz = double(st.z[i]) - st.z[j];
-        const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra();
-        if (dx * dx + dy * dy + dz * dz < rc * rc) {
-          ++checked;
-          ASSERT_TRUE(listed.count({st.id[i], st.id[j]})) << "step " << step << ": pair " << st.id[i] << "-"
-                                                          << st.id[j] << " in reach but not listed";
-        }
-      }
+    for (const Pair& p : brute_force(e, false)) {
+      ++checked;
+      ASSERT_TRUE(listed.count(p)) << "step " << step << ": pair " << p.first << "-" << p.second
+                                   << " in reach but not listed";
+    }
   }
   EXPECT_GT(e.rebuilds(), r0 + 10);
   EXPECT_GT(checked, 1000);

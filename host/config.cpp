@@ -293,7 +293,7 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--time.dt_max", c.time.dt_max, "ceiling of the adaptive step, s")->check(kPositive);
   flag("--time.paper_rule", c.time.paper_rule, "include the paper's dt = sqrt(min R / |a_max|)");
   opt("--neighbor.skin", c.neighbor.skin, "Verlet skin, m")->check(kPositive);
-  opt("--neighbor.max_neighbors", c.neighbor.max_neighbors, "initial neighbour slots per particle")->check(kAtLeastOne);
+  opt("--neighbor.max_neighbors", c.neighbor.max_neighbors, "neighbour slots per particle for the first build (later: the densest particle's neighbours + 1/8 + 2)")->check(kAtLeastOne);
   opt("--neighbor.list", c.neighbor.list, "neighbour list: full, half (host backend only) or auto (half on the host)")
       ->check(CLI::IsMember({"auto", "full", "half"}));
   opt("--run.max_time", c.run.max_time, "simulated time to run, s")->check(kPositive);

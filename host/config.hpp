@@ -120,7 +120,7 @@ struct TimeConfig {
 
 struct NeighborConfig {
   double skin = 5e-8;                // m
-  int max_neighbors = 32;            // initial slots per particle (grown on overflow)
+  int max_neighbors = 32;            // slots per particle for the first build (then sized to the densest)
   std::string list = "auto";         // full, half (host backend only) or auto (half on the host)
 };
 

@@ -24,6 +24,11 @@ void merge(KickOut& a, const KickOut& b) {
   a.kinetic += b.kinetic;
   a.nonfinite += b.nonfinite;
 }
+
+// Neighbour slots per particle for a build where a particle had `need`: an eighth more and 2,
+// the room a packing's densest particle needs to gain neighbours between rebuilds before the
+// list grows (a build again: rare, as a packing densifies slowly).
+Index slots_for(Index need) { return need + need / 8 + 2; }
 }  // namespace
 
 const char* dt_bound_name(DtBound b) {
@@ -323,13 +328,21 @@ void Engine::rebuild() {
   store_.reorder(cells_.order());
   // The current list becomes the old one (indices before the reorder).
   std::swap(nl_, nl_old_);
-  if (nl_.max_nb() < nl_old_.max_nb() || nl_.n() != n) nl_.allocate(n, std::max(nl_old_.max_nb(), Index(cfg_.neighbor.max_neighbors)));
+  // Slots per particle: what the last build needed and a little more (slots_for; the first takes
+  // neighbor.max_neighbors). A list grows on overflow and is cut back once it holds more than
+  // half as much again as that, so a dense start or a guess does not keep the memory.
+  const Index want = last_need_ > 0 ? slots_for(last_need_) : Index(cfg_.neighbor.max_neighbors);
+  if (nl_.n() != n || nl_.max_nb() < want || nl_.max_nb() > want + want / 2) nl_.allocate(n, want);
   for (;;) {
     const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.neighbor.skin), Real(extra_cut_));
+    last_need_ = need;
     if (need <= nl_.max_nb()) break;
-    nl_.allocate(n, need + need / 4 + 4);   // overflow: grow and build again
+    nl_.allocate(n, slots_for(need));   // overflow: grow and build again
   }
   carry_history(nl_.view(), nl_old_.view(), cells_.order());
+  // The old list is dead until the next rebuild overwrites it: it takes the new one's size, so
+  // a list cut back does not wait a rebuild for its twin.
+  if (nl_old_.max_nb() != nl_.max_nb() || nl_old_.n() != n) nl_old_.allocate(n, nl_.max_nb());
   if (feat_.bodies) update_members();
   ++rebuilds_;
 }

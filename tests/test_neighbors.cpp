@@ -1,6 +1,7 @@
 // Neighbour lists against a brute-force O(N^2) search, contact history across rebuilds
 // and reorders, and Newton's third law for every pair term.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <map>
 #include <set>
 #include "test_util.hpp"
@@ -258,6 +259,36 @@ TEST_P(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
     if (it == after.end() || it->second != v) ++mismatches;
   }
   EXPECT_EQ(mismatches, 0);
+}
+
+// A list is sized to its densest particle: started with far too many slots (or far too few),
+// both lists end with what the last build needed and an eighth more and 2, and the run is the
+// same to the bit as the one that grew its list from 2 slots.
+TEST_P(ContactHistory, ListsAreCutBackToTheDensestParticleWithTheSameRun) {
+  Config big = peer_cut(GetParam());
+  big.neighbor.max_neighbors = 64;
+  Config small = big;
+  small.neighbor.max_neighbors = 2;   // grows on overflow at the first build
+  Engine a(big, make_scene(big)), b(small, make_scene(small));
+  const std::size_t bytes0 = a.device_bytes();
+  for (int i = 0; i < 100; ++i) { a.step(); b.step(); }
+  a.rebuild(); b.rebuild();
+  a.rebuild(); b.rebuild();
+  auto& nl = a.neighbors();
+  nl.count.pull();
+  const Index need = *std::max_element(nl.count.host(), nl.count.host() + a.size());
+  // At least what the last build needs with its margin, at most half as much again (a list
+  // is not cut back for a particle that lost one neighbour).
+  const Index want = need + need / 8 + 2;
+  EXPECT_GE(a.max_neighbors(), want);
+  EXPECT_LE(a.max_neighbors(), want + want / 2);
+  EXPECT_EQ(b.max_neighbors(), a.max_neighbors());
+  // Two lists of 29-byte slots (index 4, spring 24, flags 1) went from 64 to need + need/8 + 2.
+  EXPECT_EQ(bytes0 - a.device_bytes(), 2 * std::size_t(64 - a.max_neighbors()) * (sizeof(Index) + 3 * sizeof(Real) + 1) * a.size());
+  EXPECT_EQ(springs(a), springs(b));
+  const Snapshot qa = a.snapshot(), qb = b.snapshot();
+  EXPECT_EQ(qa.fx, qb.fx);
+  EXPECT_EQ(qa.x, qb.x);
 }
 
 namespace {

@@ -611,7 +611,7 @@ Snapshot Engine::snapshot() {
     std::vector<std::int64_t> intact(n, 0), broken(n, 0);
     for (Index i = 0; i < n; ++i)
       for (Index k = 0; k < std::min(nl_.count[i], nl_.max_nb()); ++k) {
-        const Index slot = k * n + i, j = nl_.nbr[slot];
+        const Index slot = nb_slot(i, k, n, nl_.max_nb()), j = nl_.nbr[slot];
         const std::uint8_t fl = nl_.flag[slot];
         for (auto [bit, cnt] : {std::pair{kFlagBond, &intact}, std::pair{kFlagBondBroken, &broken}})
           if (fl & bit) {
@@ -682,6 +682,29 @@ void get_array(BlobReader& r, DeviceArray<T>& a, const char* what) {
   std::copy(v.begin(), v.end(), a.host_for_overwrite());
   a.push();
 }
+// A neighbour list's per-slot array, written in the device's slot order (k * n + i) whichever
+// order this build keeps (nb_slot), so that a checkpoint does not depend on the backend.
+template <class T>
+void put_slots(Blob& b, DeviceArray<T>& a, Index n, Index max_nb) {
+  a.pull();
+  if (kOffload) return b.put(a.host_vector());
+  std::vector<T> v(a.size());
+  const T* h = a.host();
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < max_nb; ++k) v[static_cast<std::size_t>(k) * n + i] = h[nb_slot(i, k, n, max_nb)];
+  b.put(v);
+}
+template <class T>
+void get_slots(BlobReader& r, DeviceArray<T>& a, Index n, Index max_nb, const char* what) {
+  if (kOffload) return get_array(r, a, what);
+  std::vector<T> v;
+  r.get(v);
+  if (v.size() != a.size()) throw CheckpointError(std::string("checkpoint: the size of ") + what + " differs from this run's");
+  T* h = a.host_for_overwrite();
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < max_nb; ++k) h[nb_slot(i, k, n, max_nb)] = v[static_cast<std::size_t>(k) * n + i];
+  a.push();
+}
 }  // namespace
 
 void Engine::save(Blob& b) {
@@ -692,11 +715,12 @@ void Engine::save(Blob& b) {
   put_array(b, store_.body);
   b.put(nl_.max_nb());
   b.put(nl_.half);
-  put_array(b, nl_.nbr); put_array(b, nl_.count);
-  put_array(b, nl_.zx); put_array(b, nl_.zy); put_array(b, nl_.zz);
-  put_array(b, nl_.flag);
+  const Index n = store_.size(), m = nl_.max_nb();
+  put_slots(b, nl_.nbr, n, m); put_array(b, nl_.count);
+  put_slots(b, nl_.zx, n, m); put_slots(b, nl_.zy, n, m); put_slots(b, nl_.zz, n, m);
+  put_slots(b, nl_.flag, n, m);
   if (nl_.bonds) {
-    for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw}) put_array(b, *a);
+    for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw}) put_slots(b, *a, n, m);
     b.put(bonds_broken_);
   }
   if (feat_.bodies) {
@@ -719,12 +743,14 @@ void Engine::load(BlobReader& r) {
   r.get(max_nb);
   r.expect(nl_.half, "the neighbour list kind");
   if (max_nb != nl_.max_nb()) nl_.allocate(store_.size(), max_nb);
-  get_array(r, nl_.nbr, "the neighbour list"); get_array(r, nl_.count, "the neighbour counts");
-  get_array(r, nl_.zx, "the springs"); get_array(r, nl_.zy, "the springs"); get_array(r, nl_.zz, "the springs");
-  get_array(r, nl_.flag, "the contact flags");
+  const Index n = store_.size();
+  get_slots(r, nl_.nbr, n, max_nb, "the neighbour list"); get_array(r, nl_.count, "the neighbour counts");
+  get_slots(r, nl_.zx, n, max_nb, "the springs"); get_slots(r, nl_.zy, n, max_nb, "the springs");
+  get_slots(r, nl_.zz, n, max_nb, "the springs");
+  get_slots(r, nl_.flag, n, max_nb, "the contact flags");
   if (nl_.bonds) {
     for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw})
-      get_array(r, *a, "the binder bonds");
+      get_slots(r, *a, n, max_nb, "the binder bonds");
     r.get(bonds_broken_);
   }
   if (feat_.bodies) {

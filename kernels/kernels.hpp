@@ -6,14 +6,14 @@
 #include <cstdint>
 #include <utility>
 #include <vector>
+#include "drydem/offload.hpp"
 #include "drydem/params.hpp"
 #include "drydem/store.hpp"
 #include "cell_grid.hpp"
 
 namespace drydem {
 
-// Full Verlet list with contact history. Slot (i, k) lives at k * n + i so that threads of
-// neighbouring particles read neighbouring addresses on a GPU.
+// Full Verlet list with contact history; slot (i, k) is at nb_slot(i, k, n, max_nb).
 struct NeighborView {
   Index n = 0, max_nb = 0;
   bool half = false;     // host only: each pair once, at the smaller index
@@ -26,6 +26,15 @@ struct NeighborView {
   Real *bl = nullptr, *bsx = nullptr, *bsy = nullptr, *bsz = nullptr;
   Real *bpx = nullptr, *bpy = nullptr, *bpz = nullptr, *btw = nullptr;
 };
+
+// Where slot (i, k), particle i's k-th neighbour, lives. On a device, k * n + i: threads of
+// neighbouring particles read neighbouring addresses. On the host, i * max_nb + k: a thread
+// walks one particle's neighbours, which are then one run of memory (a few streams for the
+// prefetcher, not one a slot), and a list larger than the cache costs what a small one does.
+// A checkpoint stores the device order on both (host/engine.cpp, save).
+DRYDEM_INLINE Index nb_slot(Index i, Index k, Index n, Index max_nb) {
+  return kOffload ? k * n + i : i * max_nb + k;
+}
 
 // NeighborView::flag bits.
 constexpr std::uint8_t kFlagBridge = 1;       // bridge formed (bridges that need a prior contact)

@@ -53,7 +53,7 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
             const Real dz = zi - p.z[j];
             const Real rc = Ri + p.radius[j] + extra_cut + skin;
             if (dx * dx + dy * dy + dz * dz < rc * rc) {
-              if (cnt < nl.max_nb) nl.nbr[cnt * n + i] = j;
+              if (cnt < nl.max_nb) nl.nbr[nb_slot(i, cnt, n, nl.max_nb)] = j;
               ++cnt;
             }
           }
@@ -75,14 +75,14 @@ void carry_history(NeighborView nl, NeighborView old, const Index* perm) {
     const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
     const Index ocnt = old.count[oi] < old.max_nb ? old.count[oi] : old.max_nb;
     for (Index k = 0; k < cnt; ++k) {
-      const Index s = k * n + i;
+      const Index s = nb_slot(i, k, n, nl.max_nb);
       const Index oj = perm[nl.nbr[s]];
       Real zx = 0, zy = 0, zz = 0;
       std::uint8_t fl = 0;
       Index from = -1;
       Real sign = 1;   // -1: the history as seen from the other particle of the pair
       for (Index q = 0; q < ocnt; ++q) {
-        const Index os = q * old.n + oi;
+        const Index os = nb_slot(oi, q, old.n, old.max_nb);
         if (old.nbr[os] == oj) {
           zx = old.zx[os]; zy = old.zy[os]; zz = old.zz[os]; fl = old.flag[os];
           from = os;
@@ -92,7 +92,7 @@ void carry_history(NeighborView nl, NeighborView old, const Index* perm) {
       if (from < 0 && old.half) {   // stored from the other side: the spring seen from j
         const Index jcnt = old.count[oj] < old.max_nb ? old.count[oj] : old.max_nb;
         for (Index q = 0; q < jcnt; ++q) {
-          const Index os = q * old.n + oj;
+          const Index os = nb_slot(oj, q, old.n, old.max_nb);
           if (old.nbr[os] == oi) {
             zx = -old.zx[os]; zy = -old.zy[os]; zz = -old.zz[os]; fl = old.flag[os];
             from = os;

@@ -265,7 +265,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
   const Particle a = load(p, i, s.front_z);
   const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
   for (Index k = 0; k < cnt; ++k) {
-    const Index slot = k * n + i;
+    const Index slot = nb_slot(i, k, n, nl.max_nb);
     const Index j = nl.nbr[slot];
     const PairTerm t = pair_term<kFriction, kRolling, kBridges, kBinder>(p, nl, slot, i, j, a, box, c, s);
     if (kBinder) {

@@ -67,16 +67,17 @@ rmdir "$W/d/checkpoint.bin.tmp" 2> /dev/null
 "$BIN" run --resume "$W/d" > "$W/d2.log" 2>&1 || fail "resume from the intact checkpoint failed: $(tail -3 "$W/d2.log")"
 /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/a" "$W/d" || fail "resume from the intact checkpoint differs"
 
-# A full disk: a tmpfs with room for one checkpoint (1.5 of its size, plus 200 kB for
-# run.h5 with its first frame), where mounting is allowed. The second checkpoint does not fit:
+# A full disk: a tmpfs with room for one checkpoint and the first frame with the room drydem
+# keeps for a checkpoint (1.5 of its size and 1 MiB, run/output: set_reserve), plus 200 kB for
+# run.h5 with that frame, where mounting is allowed. The second checkpoint does not fit:
 # the run stops with exit code 1 before it fills the disk (or with "No space left on device"),
 # and its checkpoint is whole and resumes bitwise (against an uninterrupted run with the same
 # two frames).
 GOPTS=(--run.max_time 4e-6 --time.safety 0.02 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
-if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) / 1024 ))k tmpfs "$W/full" 2> /dev/null; then
+if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 1048576 + 200000) / 1024 ))k tmpfs "$W/full" 2> /dev/null; then
   umount "$W/full"
   "$BIN" run "$CFG" --out "$W/ga" "${GOPTS[@]}" > "$W/ga.log" 2>&1 || fail "full disk: the reference run failed"
-  mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 200000) / 1024 ))k tmpfs "$W/full" || fail "full disk: mount failed"
+  mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 1048576 + 200000) / 1024 ))k tmpfs "$W/full" || fail "full disk: mount failed"
   "$BIN" run "$CFG" --out "$W/full/g" "${GOPTS[@]}" > "$W/g.log" 2>&1
   rc=$?
   cp -r "$W/full/g" "$W/g"

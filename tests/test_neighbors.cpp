@@ -27,7 +27,7 @@ std::set<Pair> listed_pairs(Engine& e) {
   for (Index i = 0; i < n; ++i) {
     EXPECT_LE(nl.count[i], nl.max_nb());
     for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
-      const std::int64_t a = st.id[i], b = st.id[nl.nbr[k * n + i]];
+      const std::int64_t a = st.id[i], b = st.id[nl.nbr[nb_slot(i, k, n, nl.max_nb())]];
       EXPECT_TRUE(out.insert({a, b}).second) << "pair listed twice";
       if (nl.half) EXPECT_TRUE(out.insert({b, a}).second) << "half list holds both directions";
     }
@@ -175,7 +175,7 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
   const Index n = e.size();
   for (Index i = 0; i < n; ++i) {
     for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
-      const Index s = k * n + i;
+      const Index s = nb_slot(i, k, n, nl.max_nb());
       if (nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0) {
         // Keyed from the smaller id; the spring seen from the other side is the negative.
         const std::int64_t a = st.id[i], b = st.id[nl.nbr[s]];

@@ -22,6 +22,17 @@ CellGrid cell_grid_for(double cell, double zlo, double zhi, Index n, bool period
   g.nz = Index(std::min(layers, max_layers));
   g.cz = Real(std::max(cell, range / g.nz * (1 + 1e-9)));
   g.zlo = Real(zlo);
+  // The cell order, and so the particles' (the store is sorted by cell): the axis with the
+  // fewest cells fastest, the one with the most slowest (ties: x, y, z). A particle's search
+  // reads three rows of cells along the slowest axis; in a wide, flat packing those lie within
+  // a few thousand particles of it (in the cache), where x fastest would span three whole
+  // layers.
+  const Index count[3] = {g.nx, g.ny, g.nz};
+  int axis[3] = {0, 1, 2};
+  std::stable_sort(axis, axis + 3, [&](int a, int b) { return count[a] < count[b]; });
+  Index stride[3] = {1, 1, 1}, s = 1;
+  for (int a : axis) { stride[a] = s; s *= count[a]; }
+  g.sx = stride[0]; g.sy = stride[1]; g.sz = stride[2];
   return g;
 }
 

@@ -55,7 +55,7 @@ const char* stage_name(Stage s) {
 }
 
 void NeighborList::allocate(Index n, Index max_nb) {
-  // Slots are addressed k * n + i in 32-bit Index arithmetic on the device.
+  // Slots are addressed in 32-bit Index arithmetic (nb_slot: k * n + i, i * max_nb + k).
   if (static_cast<long long>(n) * max_nb > 2147483647LL)
     throw ConfigError("scene: " + std::to_string(n) + " particles x " + std::to_string(max_nb) +
                       " neighbour slots exceed the 32-bit slot index (2^31); split the scene or lower the density");

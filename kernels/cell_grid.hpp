@@ -12,6 +12,7 @@ struct CellGrid {
   Index nx = 1, ny = 1, nz = 1;
   Real cx = 1, cy = 1, cz = 1;   // cell edge lengths, m (each >= cutoff + skin)
   Real zlo = 0;
+  Index sx = 1, sy = 1, sz = 1;   // strides of the linear cell index (host/cell_list.cpp sets them)
   Index cells() const { return nx * ny * nz; }
 };
 
@@ -25,8 +26,8 @@ inline void cell_coords(const CellGrid& g, Real x, Real y, Real z, Index& ix, In
   iz = clampi(static_cast<Index>(std::floor((z - g.zlo) / g.cz)), 0, g.nz - 1);
 }
 
-// The linear cell index, x fastest.
-inline Index cell_index(const CellGrid& g, Index ix, Index iy, Index iz) { return (iz * g.ny + iy) * g.nx + ix; }
+// The linear cell index: the grid's strides, which put the axis with the fewest cells fastest.
+inline Index cell_index(const CellGrid& g, Index ix, Index iy, Index iz) { return ix * g.sx + iy * g.sy + iz * g.sz; }
 
 inline Index cell_of(const CellGrid& g, Real x, Real y, Real z) {
   Index ix, iy, iz;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <map>
 #include <set>
+#include "cell_list.hpp"
 #include "test_util.hpp"
 
 using namespace drydem;
@@ -80,6 +81,35 @@ Config packing_config(bool periodic, double lx, double ly) {
 }
 
 }  // namespace
+
+// The cell order puts the axis with the fewest cells fastest and the one with the most
+// slowest, and numbers every cell once: a wide flat packing (the peer scene tiled 7 x 7: 229 x
+// 318 x 20 cells) runs z, then x, then y; a tall filament runs x, y, then z.
+TEST(CellGrid, TheAxisWithTheFewestCellsIsFastestAndEveryCellHasOneIndex) {
+  const double cell = 0.55e-6;
+  const CellGrid flat = cell_grid_for(cell, 0, 10.5e-6, 965888, true, 126e-6, 175e-6);
+  EXPECT_EQ(flat.nx, 229);
+  EXPECT_EQ(flat.ny, 318);
+  EXPECT_EQ(flat.nz, 20);
+  EXPECT_EQ(flat.sz, 1);
+  EXPECT_EQ(flat.sx, flat.nz);
+  EXPECT_EQ(flat.sy, flat.nz * flat.nx);
+  const CellGrid tall = cell_grid_for(cell, 0, 60e-6, 200000, true, 18e-6, 25e-6);
+  EXPECT_EQ(tall.sx, 1);
+  EXPECT_EQ(tall.sy, tall.nx);
+  EXPECT_EQ(tall.sz, tall.nx * tall.ny);
+  for (const CellGrid& g : {flat, tall}) {
+    std::vector<char> seen(static_cast<std::size_t>(g.cells()), 0);
+    for (Index z = 0; z < g.nz; ++z)
+      for (Index y = 0; y < g.ny; ++y)
+        for (Index x = 0; x < g.nx; ++x) {
+          const Index c = cell_index(g, x, y, z);
+          ASSERT_GE(c, 0);
+          ASSERT_LT(c, g.cells());
+          ASSERT_EQ(seen[c]++, 0) << "cell " << c << " numbered twice";
+        }
+  }
+}
 
 TEST(NeighborList, MatchesBruteForceOnARandomOpenBox) {
   Config c = packing_config(false, 6e-6, 6e-6);

@@ -300,15 +300,38 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   }
   r["contacts_per_particle"] = n > 0 ? double(eng.last_pair().contacts) / double(n) : 0.0;
   r["max_neighbors"] = eng.max_neighbors();   // slots per particle of the list
+  const auto& f = eng.features();
   {
     auto& cnt = eng.neighbors().count;
     cnt.pull();
     drydem::Index m = 0;
-    for (std::size_t i = 0; i < cnt.size(); ++i) m = std::max(m, cnt[i]);
+    double listed = 0;
+    for (std::size_t i = 0; i < cnt.size(); ++i) {
+      m = std::max(m, cnt[i]);
+      listed += std::min(cnt[i], eng.max_neighbors());
+    }
     r["max_neighbor_count"] = m;   // most entries one particle holds
+    // The bytes a step streams per particle: every array each pass reads or writes, once (the
+    // other particle's state in the pair pass is taken to come from the cache, as neighbours lie
+    // close in memory in the cell order). A lower bound on the memory traffic, which decides
+    // the speed where the arrays do not fit in the cache (a GPU, a million particles).
+    const double R = sizeof(drydem::Real), B = sizeof(drydem::BodyId);
+    const double roll = f.rolling ? 1 : 0, drag = f.drag ? 2 : 0;
+    // kick_drift: reads m^-1, f, v, I^-1, w, t, (roll), (z and R for drag), x, x0; writes v, u, w, x.
+    const double drift = B + (20 + roll + drag) * R + 12 * R;
+    // pair_forces, own side: reads x, v, u, w, R, m^-1, body; writes f, t, (roll); the plate's spring.
+    const double pairs = B + 14 * R + (6 + roll) * R + (f.wall && f.friction ? 6 * R : 0);
+    // kick: reads body, m^-1, f, v, I^-1, w, t, (roll), x (the finiteness check); writes v, w.
+    const double kick = B + (17 + roll) * R + 6 * R;
+    // Per listed slot: the neighbour index, the spring read and written, the flags with bridges.
+    const double slot = sizeof(drydem::Index) + (f.friction ? 6 * R : 0) + (f.bridges ? 2 : 0);
+    const double per = cnt.size() > 0 ? listed / double(cnt.size()) : 0.0;
+    r["stream_bytes_per_particle_step"] = {{"store", drift + pairs + kick},
+                                           {"list", per * slot},
+                                           {"total", drift + pairs + kick + per * slot},
+                                           {"listed_per_particle", per}};
   }
   r["device_bytes"] = eng.device_bytes();
-  const auto& f = eng.features();
   r["bodies"] = eng.body_count();
   r["features"] = {{"friction", f.friction}, {"rolling", f.rolling}, {"bridges", f.bridges}, {"bodies", f.bodies},
                    {"wall", f.wall},         {"gravity", f.gravity}, {"drag", f.drag}};

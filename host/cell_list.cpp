@@ -29,7 +29,8 @@ CellGrid cell_grid_for(double cell, double zlo, double zhi, Index n, bool period
   // layers.
   const Index count[3] = {g.nx, g.ny, g.nz};
   int axis[3] = {0, 1, 2};
-  std::stable_sort(axis, axis + 3, [&](int a, int b) { return count[a] < count[b]; });
+  for (int k = 1; k < 3; ++k)   // insertion sort: stable, three entries
+    for (int m = k; m > 0 && count[axis[m]] < count[axis[m - 1]]; --m) std::swap(axis[m], axis[m - 1]);
   Index stride[3] = {1, 1, 1}, s = 1;
   for (int a : axis) { stride[a] = s; s *= count[a]; }
   g.sx = stride[0]; g.sy = stride[1]; g.sz = stride[2];

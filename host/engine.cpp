@@ -333,8 +333,14 @@ void Engine::rebuild() {
   // half as much again as that, so a dense start or a guess does not keep the memory.
   const Index want = last_need_ > 0 ? slots_for(last_need_) : Index(cfg_.neighbor.max_neighbors);
   if (nl_.n() != n || nl_.max_nb() < want || nl_.max_nb() > want + want / 2) nl_.allocate(n, want);
+  // The bridges' and bonds' reach only where a pair can be dried before the next rebuild: the
+  // front may fall by a margin of four cells (then step() rebuilds), a particle rise by a skin.
+  // Below, wet pairs are listed at contact reach, as in a scene without bridges.
+  const double cell = 2 * rmax_ + extra_cut_ + cfg_.neighbor.skin;
+  extra_above_ = extra_cut_ > 0 ? front_z() - 4 * cell : -kFar;
   for (;;) {
-    const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.neighbor.skin), Real(extra_cut_));
+    const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.neighbor.skin),
+                                      Real(extra_cut_), Real(extra_above_));
     last_need_ = need;
     if (need <= nl_.max_nb()) break;
     nl_.allocate(n, slots_for(need));   // overflow: grow and build again
@@ -518,6 +524,10 @@ void Engine::step() {
   if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * skin * skin)) {
     const double d1 = std::sqrt(double(disp2));
     if (d1 >= skin || d1 + std::sqrt(double(second_displacement2(store_.view(), box_, disp2))) > skin) rebuild();
+    lap(Stage::Rebuild);
+  }
+  if (front_z() < extra_above_) {   // the front passed the list's wet region: widen it
+    rebuild();
     lap(Stage::Rebuild);
   }
   const StepParams s1 = step_params();   // the front at the new time
@@ -729,6 +739,7 @@ void Engine::save(Blob& b) {
     put_array(b, bodies_.members);
   }
   b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_); b.put(stage_s_);
+  b.put(extra_above_);
   b.put(kick_); b.put(pair_); b.put(bound_counts_); b.put(last_bound_);
   b.put(fixed_ratio_); b.put(fixed_ratio_bound_); b.put(fixed_ratio_step_);
 }
@@ -759,6 +770,7 @@ void Engine::load(BlobReader& r) {
     get_array(r, bodies_.members, "the body members");
   }
   r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_); r.get(stage_s_);
+  r.get(extra_above_);
   r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
   r.get(fixed_ratio_); r.get(fixed_ratio_bound_); r.get(fixed_ratio_step_);
 }

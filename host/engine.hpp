@@ -159,6 +159,7 @@ class Engine {
   double rmin_ = 0, rmax_ = 0, mmin_ = 0, extra_cut_ = 0, front_start_ = 0;
   double time_ = 0, dt_ = 0;
   long long steps_ = 0, rebuilds_ = 0, bonds_broken_ = 0;
+  double extra_above_ = -1e30;   // pairs wholly below lack the extra reach (rebuild)
   Index last_need_ = 0;   // the most neighbours a particle had at the last build (0: none yet)
   StageSeconds stage_s_{};
   KickOut kick_;

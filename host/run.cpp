@@ -137,7 +137,9 @@ struct LoopState {
 // breakdown covers the whole of a resumed run.
 // v7: binder bonds (their per-slot arrays and the broken count, with binder on) and PairOut's
 // bond counts.
-constexpr char kMagic[16] = "drydem-ckpt-v7";
+// v8: the neighbour list's wet limit (Engine::extra_above_, below which pairs lack the bridges'
+// reach), and the slot arrays always in the device's order.
+constexpr char kMagic[16] = "drydem-ckpt-v8";
 constexpr std::size_t kMagicStem = 12;   // "drydem-ckpt-": the rest is the format version
 
 // The keys --resume may change; every other key must be as the checkpoint saved it.

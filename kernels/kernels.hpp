@@ -76,7 +76,11 @@ void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index
 // neighbor_build: particles already reordered by cell. Stores x0 for the skin check.
 // nl.half keeps only neighbours of larger index.
 // Returns the largest neighbour count (> max_nb means overflow: grow and rebuild).
-Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut);
+// A pair gets the bridges' and bonds' extra reach only where its higher particle lies within a
+// skin of extra_above or above it: below, both stay wet until the front passes extra_above
+// (Engine::rebuild), and a wet pair has neither a bridge nor a bond.
+Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
+                     Real extra_above);
 // Lowest and highest particle centre (the z extent of the cell grid).
 void z_range(ParticleView p, Real* lo, Real* hi);
 // Carries tangential springs and bridge flags from the old list (old particle indices)

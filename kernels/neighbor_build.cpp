@@ -19,7 +19,8 @@ inline bool offset_used(Index off, Index ncell) {
 
 }  // namespace
 
-Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut) {
+Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
+                     Real extra_above) {
   const Index n = p.n;
   const CellGrid g = cl.grid;
   const Index* cell_start = cl.start;
@@ -51,7 +52,8 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
             const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
             const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
             const Real dz = zi - p.z[j];
-            const Real rc = Ri + p.radius[j] + extra_cut + skin;
+            const Real ztop = zi > p.z[j] ? zi : p.z[j];
+            const Real rc = Ri + p.radius[j] + skin + (ztop + skin >= extra_above ? extra_cut : Real(0));
             if (dx * dx + dy * dy + dz * dz < rc * rc) {
               if (cnt < nl.max_nb) nl.nbr[nb_slot(i, cnt, n, nl.max_nb)] = j;
               ++cnt;

@@ -2,6 +2,7 @@
 // and reorders, and Newton's third law for every pair term.
 #include <gtest/gtest.h>
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 #include "cell_list.hpp"
@@ -144,6 +145,51 @@ TEST(NeighborList, MatchesBruteForceAfterStepsAndReorders) {
   expect_same(listed_pairs(e), brute_force(e));
   e.rebuild();
   expect_same(listed_pairs(e), brute_force(e));
+}
+
+// While drying, a pair gets the bridges' reach only where its higher particle can be dried
+// before the next rebuild, and the engine rebuilds when the front passes that limit: at every
+// step every pair in contact reach is listed, and every pair in bridge reach with a dried
+// particle, while wet pairs in bridge reach but out of contact are left out.
+TEST(NeighborList, ADryingPackingListsTheBridgeReachOnlyWhereAPairCanDry) {
+  Config c = packing_config(true, 4e-6, 4e-6);
+  c.material.friction = 0;
+  c.material.contact_viscosity = 0;
+  c.bridge.enabled = true;
+  c.drying.enabled = true;
+  c.drying.front_speed = 300;   // through the 12 um packing in the 400 steps
+  c.neighbor.skin = 2e-8;       // less than the bridges' reach
+  c.material.density = 4e9;     // particles that hardly move: only the front rebuilds the list
+  c.time.dt = 1e-10;
+  Engine e(c, random_packing(300, 4e-6, 4e-6, 12e-6, 9, 0.2e-6, 0.3e-6, 0.0));
+  ASSERT_GT(e.cutoff_extra(), 0);
+  const long long r0 = e.rebuilds();
+  long long checked = 0, left_out = 0;
+  for (int step = 0; step < 400; ++step) {
+    e.step();
+    const std::set<Pair> listed = listed_pairs(e);
+    left_out += static_cast<long long>(brute_force(e).size() - listed.size());   // beyond contact reach, wet
+    auto& st = e.store();
+    st.x.pull(); st.y.pull(); st.z.pull(); st.radius.pull(); st.id.pull();
+    const double front = e.front_z();
+    const Index n = e.size();
+    for (Index i = 0; i < n; ++i)
+      for (Index j = 0; j < n; ++j) {
+        if (i == j) continue;
+        const double dx = min_image(double(st.x[i]) - st.x[j], c.box.lx, true);
+        const double dy = min_image(double(st.y[i]) - st.y[j], c.box.ly, true);
+        const double dz = double(st.z[i]) - st.z[j];
+        const double d = std::sqrt(dx * dx + dy * dy + dz * dz), sum = double(st.radius[i]) + st.radius[j];
+        const bool dried = std::max(double(st.z[i]), double(st.z[j])) > front;
+        if (d >= sum + e.cutoff_extra() || (d >= sum && !dried)) continue;
+        ++checked;
+        ASSERT_TRUE(listed.count({st.id[i], st.id[j]})) << "step " << step << ": pair " << st.id[i] << "-" << st.id[j]
+                                                        << (dried ? " (dried)" : " (wet, in contact)") << " not listed";
+      }
+  }
+  EXPECT_GT(e.rebuilds(), r0 + 1);   // the front passed the list's limit
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(left_out, 1000);         // pairs in bridge reach of the build, wet: not listed
 }
 
 // The list holds while the two largest displacements since the build add up to less than the

@@ -324,7 +324,8 @@ void Engine::rebuild() {
   Real zlo_r = 0, zhi_r = 0;
   z_range(pv, &zlo_r, &zhi_r);
   const double zlo = zlo_r, zhi = zhi_r;
-  cells_.sort(pv, cell_grid_for(2 * rmax_ + extra_cut_ + cfg_.neighbor.skin, zlo, zhi, n, cfg_.box.periodic, cfg_.box.lx, cfg_.box.ly));
+  const double cell = 2 * rmax_ + extra_cut_ + cfg_.neighbor.skin;   // the search's reach
+  cells_.sort(pv, cell_grid_for(cell, zlo, zhi, n, cfg_.box.periodic, cfg_.box.lx, cfg_.box.ly));
   store_.reorder(cells_.order());
   // The current list becomes the old one (indices before the reorder).
   std::swap(nl_, nl_old_);
@@ -336,7 +337,6 @@ void Engine::rebuild() {
   // The bridges' and bonds' reach only where a pair can be dried before the next rebuild: the
   // front may fall by a margin of four cells (then step() rebuilds), a particle rise by a skin.
   // Below, wet pairs are listed at contact reach, as in a scene without bridges.
-  const double cell = 2 * rmax_ + extra_cut_ + cfg_.neighbor.skin;
   extra_above_ = extra_cut_ > 0 ? front_z() - 4 * cell : -kFar;
   for (;;) {
     const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.neighbor.skin),
@@ -694,25 +694,28 @@ void get_array(BlobReader& r, DeviceArray<T>& a, const char* what) {
 }
 // A neighbour list's per-slot array, written in the device's slot order (k * n + i) whichever
 // order this build keeps (nb_slot), so that a checkpoint does not depend on the backend.
+// each_slot calls f(index in the device's order, index in this build's) for every slot.
+template <class F>
+void each_slot(Index n, Index max_nb, F f) {
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < max_nb; ++k) f(static_cast<std::size_t>(k) * n + i, nb_slot(i, k, n, max_nb));
+}
 template <class T>
 void put_slots(Blob& b, DeviceArray<T>& a, Index n, Index max_nb) {
+  if (kOffload) return put_array(b, a);
   a.pull();
-  if (kOffload) return b.put(a.host_vector());
   std::vector<T> v(a.size());
   const T* h = a.host();
-  for (Index i = 0; i < n; ++i)
-    for (Index k = 0; k < max_nb; ++k) v[static_cast<std::size_t>(k) * n + i] = h[nb_slot(i, k, n, max_nb)];
+  each_slot(n, max_nb, [&](std::size_t dev, Index here) { v[dev] = h[here]; });
   b.put(v);
 }
 template <class T>
 void get_slots(BlobReader& r, DeviceArray<T>& a, Index n, Index max_nb, const char* what) {
-  if (kOffload) return get_array(r, a, what);
-  std::vector<T> v;
-  r.get(v);
-  if (v.size() != a.size()) throw CheckpointError(std::string("checkpoint: the size of ") + what + " differs from this run's");
+  get_array(r, a, what);
+  if (kOffload) return;
+  const std::vector<T> v = a.host_vector();   // as written: the device's order
   T* h = a.host_for_overwrite();
-  for (Index i = 0; i < n; ++i)
-    for (Index k = 0; k < max_nb; ++k) h[nb_slot(i, k, n, max_nb)] = v[static_cast<std::size_t>(k) * n + i];
+  each_slot(n, max_nb, [&](std::size_t dev, Index here) { h[here] = v[dev]; });
   a.push();
 }
 }  // namespace

@@ -38,8 +38,9 @@ std::set<Pair> listed_pairs(Engine& e) {
 }
 
 // Every pair within R_i + R_j + extra + skin of the positions at the last build (at_build), or
-// within R_i + R_j + extra of the current positions, the pairs the forces need now.
-std::set<Pair> brute_force(Engine& e, bool at_build = true) {
+// within R_i + R_j + extra of the current positions, the pairs the forces need now. With a
+// front, only a pair whose higher particle lies above it (dried) has the extra reach.
+std::set<Pair> brute_force(Engine& e, bool at_build = true, double front = -1e30) {
   auto& st = e.store();
   auto& px = at_build ? st.x0 : st.x;
   auto& py = at_build ? st.y0 : st.y;
@@ -55,7 +56,8 @@ std::set<Pair> brute_force(Engine& e, bool at_build = true) {
       const double dx = min_image(double(px[i]) - px[j], c.box.lx, c.box.periodic);
       const double dy = min_image(double(py[i]) - py[j], c.box.ly, c.box.periodic);
       const double dz = double(pz[i]) - pz[j];
-      const double rc = double(st.radius[i]) + st.radius[j] + e.cutoff_extra() + skin;
+      const bool dried = std::max(double(pz[i]), double(pz[j])) > front;
+      const double rc = double(st.radius[i]) + st.radius[j] + (dried ? e.cutoff_extra() : 0.0) + skin;
       if (dx * dx + dy * dy + dz * dz < rc * rc) out.insert({st.id[i], st.id[j]});
     }
   return out;
@@ -169,23 +171,11 @@ TEST(NeighborList, ADryingPackingListsTheBridgeReachOnlyWhereAPairCanDry) {
     e.step();
     const std::set<Pair> listed = listed_pairs(e);
     left_out += static_cast<long long>(brute_force(e).size() - listed.size());   // beyond contact reach, wet
-    auto& st = e.store();
-    st.x.pull(); st.y.pull(); st.z.pull(); st.radius.pull(); st.id.pull();
-    const double front = e.front_z();
-    const Index n = e.size();
-    for (Index i = 0; i < n; ++i)
-      for (Index j = 0; j < n; ++j) {
-        if (i == j) continue;
-        const double dx = min_image(double(st.x[i]) - st.x[j], c.box.lx, true);
-        const double dy = min_image(double(st.y[i]) - st.y[j], c.box.ly, true);
-        const double dz = double(st.z[i]) - st.z[j];
-        const double d = std::sqrt(dx * dx + dy * dy + dz * dz), sum = double(st.radius[i]) + st.radius[j];
-        const bool dried = std::max(double(st.z[i]), double(st.z[j])) > front;
-        if (d >= sum + e.cutoff_extra() || (d >= sum && !dried)) continue;
-        ++checked;
-        ASSERT_TRUE(listed.count({st.id[i], st.id[j]})) << "step " << step << ": pair " << st.id[i] << "-" << st.id[j]
-                                                        << (dried ? " (dried)" : " (wet, in contact)") << " not listed";
-      }
+    for (const Pair& p : brute_force(e, false, e.front_z())) {
+      ++checked;
+      ASSERT_TRUE(listed.count(p)) << "step " << step << ": pair " << p.first << "-" << p.second
+                                   << " in reach (bridge reach where dried) but not listed";
+    }
   }
   EXPECT_GT(e.rebuilds(), r0 + 1);   // the front passed the list's limit
   EXPECT_GT(checked, 1000);

@@ -17,25 +17,46 @@ rm -rf "$W" && mkdir -p "$W" || exit 1
 # wait_for FILE: until it exists (at most 60 s)
 wait_for() { for _ in $(seq 600); do [ -e "$1" ] && return 0; sleep 0.1; done; return 1; }
 
-# sigterm_run WHAT DIR SECONDS ARGS...: starts `drydem run ARGS --out DIR`, sends SIGTERM
-# SECONDS after it has started, and expects exit code 5 (a checkpoint written).
-sigterm_run() {
-  local what=$1 dir=$2 after=$3
-  shift 3
-  "$BIN" run "$@" --out "$dir" > "$dir.log" 2>&1 &
-  local pid=$!
-  wait_for "$dir/run.log" || fail "$what: the run did not start"
-  sleep "$after"
-  kill -TERM $pid
-  wait $pid
+# timed CMD...: runs CMD and sets WALL to its wall time in seconds.
+timed() {
+  local t0
+  t0=$(date +%s.%N)
+  "$@"
   local rc=$?
+  WALL=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { print b - a }')
+  return $rc
+}
+
+# sigterm_run WHAT DIR REF_WALL ARGS...: starts `drydem run ARGS --out DIR`, sends SIGTERM
+# after 0.4 of the uninterrupted run's wall time REF_WALL (counted from its run.log, so well
+# inside the stepping however fast the build is), and expects exit code 5 (a checkpoint
+# written). A run that ends before the signal lands (exit code 0) is tried once more with a
+# quarter of that delay; a second miss fails.
+sigterm_run() {
+  local what=$1 dir=$2 ref=$3
+  shift 3
+  local after rc
+  after=$(awk -v r="$ref" 'BEGIN { print 0.4 * r }')
+  for try in 1 2; do
+    rm -rf "$dir"
+    "$BIN" run "$@" --out "$dir" > "$dir.log" 2>&1 &
+    local pid=$!
+    wait_for "$dir/run.log" || fail "$what: the run did not start"
+    sleep "$after"
+    kill -TERM $pid 2> /dev/null
+    wait $pid
+    rc=$?
+    [ $rc -eq 0 ] && [ $try -eq 1 ] || break
+    echo "check_resume: $what: the run ended before SIGTERM landed (after ${after} s); again with a quarter of the delay"
+    after=$(awk -v a="$after" 'BEGIN { print a / 4 }')
+  done
   [ $rc -eq 5 ] || fail "$what: exit code $rc, expected 5 (interrupted); the kill may have come too late"
 }
 
-"$BIN" run "$CFG" --out "$W/a" "${OPTS[@]}" > "$W/a.log" 2>&1 || fail "the uninterrupted run failed"
+timed "$BIN" run "$CFG" --out "$W/a" "${OPTS[@]}" > "$W/a.log" 2>&1 || fail "the uninterrupted run failed"
 
 # SIGTERM: the run writes a checkpoint and stops with exit code 5.
-sigterm_run SIGTERM "$W/b" 1 "$CFG" "${OPTS[@]}"
+sigterm_run SIGTERM "$W/b" "$WALL" "$CFG" "${OPTS[@]}"
 [ -f "$W/b/checkpoint.bin" ] || fail "SIGTERM: no checkpoint.bin"
 grep -q '"status": "interrupted"' "$W/b/summary.json" || fail "SIGTERM: summary.json does not say interrupted"
 ck_bytes=$(stat -c %s "$W/b/checkpoint.bin")
@@ -118,17 +139,17 @@ safety = 0.02
 [output]
 frame_interval = 8e-7
 TOML
-"$BIN" run "$W/filament.toml" --out "$W/e" > "$W/e.log" 2>&1 || fail "the platelet run failed"
-sigterm_run "platelets, SIGTERM" "$W/f" 1.5 "$W/filament.toml"
+timed "$BIN" run "$W/filament.toml" --out "$W/e" > "$W/e.log" 2>&1 || fail "the platelet run failed"
+sigterm_run "platelets, SIGTERM" "$W/f" "$WALL" "$W/filament.toml"
 "$BIN" run --resume "$W/f" > "$W/f2.log" 2>&1 || fail "platelets: resume failed: $(tail -3 "$W/f2.log")"
 /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/e" "$W/f" || fail "platelets: SIGTERM + resume differs"
 
 # Binder bonds (their per-slot state and the broken count) resume bitwise too (at E = 1e8, where
 # the dried region does not collapse, until bonds have formed and broken).
 BOPTS=(--binder.enabled true --material.youngs_modulus 1e8 --run.max_time 2.5e-6)
-"$BIN" run "$W/filament.toml" --out "$W/h" "${BOPTS[@]}" > "$W/h.log" 2>&1 || fail "the binder run failed"
+timed "$BIN" run "$W/filament.toml" --out "$W/h" "${BOPTS[@]}" > "$W/h.log" 2>&1 || fail "the binder run failed"
 grep -q '"bonds_broken": [1-9]' "$W/h/summary.json" || fail "binder: summary.json counts no broken bond"
-sigterm_run "binder, SIGTERM" "$W/i" 1.5 "$W/filament.toml" "${BOPTS[@]}"
+sigterm_run "binder, SIGTERM" "$W/i" "$WALL" "$W/filament.toml" "${BOPTS[@]}"
 "$BIN" run --resume "$W/i" > "$W/i2.log" 2>&1 || fail "binder: resume failed: $(tail -3 "$W/i2.log")"
 /usr/bin/python3 "$SRC/tests/check_resume.py" "$W/h" "$W/i" || fail "binder: SIGTERM + resume differs"
 

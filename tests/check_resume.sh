@@ -8,8 +8,9 @@ BIN=$1
 W=$2
 SRC=$(cd "$(dirname "$0")/.." && pwd)
 CFG="$SRC/configs/spheres.toml"
-# time.safety 0.02 (finer than the default): the runs last long enough for the signals to land.
-OPTS=(--run.max_time 4e-6 --time.safety 0.02 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
+# time.safety 0.01 (finer than the default): the sphere runs last about 2 s on 2 cores, long
+# enough for the signals and the periodic checkpoints (every 0.3 or 0.5 s) to land.
+OPTS=(--run.max_time 4e-6 --time.safety 0.01 --run.threads 2 --run.progress false --output.frame_interval 4e-7)
 fail() { echo "check_resume: FAIL: $*"; exit 1; }
 umount "$W/full" 2> /dev/null
 rm -rf "$W" && mkdir -p "$W" || exit 1
@@ -94,7 +95,7 @@ rmdir "$W/d/checkpoint.bin.tmp" 2> /dev/null
 # the run stops with exit code 1 before it fills the disk (or with "No space left on device"),
 # and its checkpoint is whole and resumes bitwise (against an uninterrupted run with the same
 # two frames).
-GOPTS=(--run.max_time 4e-6 --time.safety 0.02 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
+GOPTS=(--run.max_time 4e-6 --time.safety 0.01 --run.threads 2 --run.progress false --output.frame_interval 1 --run.checkpoint_interval 0.3)
 if mkdir -p "$W/full" && mount -t tmpfs -o size=$(( (ck_bytes * 3 / 2 + 1048576 + 200000) / 1024 ))k tmpfs "$W/full" 2> /dev/null; then
   umount "$W/full"
   "$BIN" run "$CFG" --out "$W/ga" "${GOPTS[@]}" > "$W/ga.log" 2>&1 || fail "full disk: the reference run failed"

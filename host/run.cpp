@@ -409,6 +409,7 @@ class RunSession {
     t0_ = last_progress_ = last_log_ = last_ckpt_ = Clock::now();
     steps0_ = E().steps();
     time0_ = E().time();
+    mark_[0] = mark_[1] = {t0_, steps0_, time0_};
     fixed_warned_ = resume_ && E().fixed_dt_ratio() > 1;   // a resumed run was warned before its checkpoint
   }
 
@@ -431,11 +432,15 @@ class RunSession {
   }
 
   // One line: simulated time, the front, speed, and the time left to run.max_time (an upper
-  // bound where the run stops on convergence).
-  std::string progress_text(double wall) {
+  // bound where the run stops on convergence). The rates are those since the mark before the
+  // last one (10 to 20 s ago, the start before that), not since the start: a run that slows
+  // down (a packing that collapses, a front that reaches a denser region) is not promised the
+  // early rate.
+  std::string progress_text(Clock::time_point now) {
     const double frac = E().time() / cfg_.run.max_time;
-    const double rate = (E().steps() - steps0_) / std::max(wall, 1e-9);
-    const double sim_rate = (E().time() - time0_) / std::max(wall, 1e-9);
+    const double wall = std::max(std::chrono::duration<double>(now - mark_[0].at).count(), 1e-9);
+    const double rate = (E().steps() - mark_[0].steps) / wall;
+    const double sim_rate = (E().time() - mark_[0].time) / wall;
     const double left = sim_rate > 0 ? (cfg_.run.max_time - E().time()) / sim_rate : 0;
     char b[320];
     std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s left",
@@ -443,6 +448,11 @@ class RunSession {
                   cfg_.drying.enabled ? fmt::format("{:.4g} m", E().front_z()).c_str() : "off", E().steps(), rate,
                   rate * double(E().size()), left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
     return std::string(b);
+  }
+  // The marks the rates are measured from: every 10 s log line shifts them.
+  void shift_marks(Clock::time_point now) {
+    mark_[0] = mark_[1];
+    mark_[1] = {now, E().steps(), E().time()};
   }
 
   // The first frame and sample; a run stopped by a failed frame write (a full disk)
@@ -522,14 +532,15 @@ class RunSession {
     if (cfg_.run.checkpoint_interval > 0 && now - last_ckpt_ > std::chrono::duration<double>(cfg_.run.checkpoint_interval))
       checkpoint();
     if (tty_ && now - last_progress_ > std::chrono::milliseconds(500)) {
-      std::fprintf(stderr, "\rdrydem: %s   ", progress_text(std::chrono::duration<double>(now - t0_).count()).c_str());
+      std::fprintf(stderr, "\rdrydem: %s   ", progress_text(now).c_str());
       last_progress_ = now;
     }
     if (now - last_log_ > std::chrono::seconds(10)) {
       log_->sinks()[1]->log(spdlog::details::log_msg(
-          "drydem", spdlog::level::info, "progress: " + progress_text(std::chrono::duration<double>(now - t0_).count())));
+          "drydem", spdlog::level::info, "progress: " + progress_text(now)));
       log_->sinks()[1]->flush();   // the sink alone: the logger's flush_on does not see this line
       last_log_ = now;
+      shift_marks(now);
     }
   }
 
@@ -660,6 +671,8 @@ class RunSession {
   Clock::time_point t0_, last_progress_, last_log_, last_ckpt_;
   long long steps0_ = 0, checkpoints_ = 0;
   double time0_ = 0;
+  struct Mark { Clock::time_point at; long long steps; double time; };
+  Mark mark_[2];
   std::string status_ = "completed", message_;
   int code_ = kExitOk;
 };

@@ -480,6 +480,7 @@ class RunSession {
       }
       E().step();
       warn_fixed_dt();
+      warn_collapse();
       if (stopped_moving()) {
         converged_ = true;
         break;
@@ -487,6 +488,25 @@ class RunSession {
       timed_events();
     }
     if (tty_) std::fprintf(stderr, "\n");
+  }
+
+  // A packing whose particles touch more than 12 others on average (the most equal spheres can
+  // touch without overlapping) is passing through itself: overlaps of a radius and more, far
+  // outside the small overlaps Hertz's law is for (the E = 1e7 collapse, docs/model.md section
+  // 11). Said once, in run.log, on stderr and in summary.json ("collapse"); the run goes on.
+  void warn_collapse() {
+    const Index n = E().size();
+    if (collapse_.is_object() || n == 0 || E().last_pair().contacts <= Index(kCollapseContacts) * n) return;
+    const double z = double(E().last_pair().contacts) / double(n);
+    const double h = E().last_pair().max_overlap_ratio;
+    collapse_ = {{"time_s", E().time()}, {"step", E().steps()}, {"contacts_per_particle", z},
+                 {"max_overlap_ratio", h}, {"resumed", resume_}};
+    log_->warn("warning: at t = {:.6g} s (step {}) the particles touch {:.3g} others on average, more than the {} "
+               "equal spheres can touch without overlapping, and overlaps reach {:.3g} of the smaller radius: the "
+               "packing is collapsing, outside the small overlaps Hertz's law describes, and its S and delta phi "
+               "are no packing's (docs/model.md section 11: a stiffer material.youngs_modulus or another "
+               "bridge.pairs rule holds it)",
+               E().time(), E().steps(), z, kCollapseContacts, h);
   }
 
   void warn_fixed_dt() {
@@ -615,6 +635,7 @@ class RunSession {
       s["final"]["bonds"] = e.bonds();
       s["final"]["bonds_broken"] = e.bonds_broken();
     }
+    s["collapse"] = collapse_;   // null, or when the packing was first seen collapsing (warn_collapse)
     s["frames"] = out_->frames();
     try {
       s["diagnostics"] = diag_->summary(e);
@@ -668,6 +689,8 @@ class RunSession {
   std::unique_ptr<RunOutput> out_;
   std::shared_ptr<spdlog::logger> log_;
   bool tty_ = false, fixed_warned_ = false, converged_ = false, interrupted_ = false;
+  static constexpr int kCollapseContacts = 12;   // the kissing number of equal spheres
+  nlohmann::json collapse_;   // null until warn_collapse() has spoken
   Clock::time_point t0_, last_progress_, last_log_, last_ckpt_;
   long long steps0_ = 0, checkpoints_ = 0;
   double time0_ = 0;

@@ -4,9 +4,12 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <sys/wait.h>
+#include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 #include <nlohmann/json.hpp>
 #include "scene.hpp"
 #include "suggest.hpp"
@@ -307,6 +310,55 @@ TEST(Cli, AFixedStepIsComparedWithTheAdaptiveOneAndWarnedAboutWhenLarger) {
     EXPECT_EQ(fx["bound"], "contact");
     const bool warned = r.output.find("time.dt =") != std::string::npos && r.output.find("contact bound") != std::string::npos;
     EXPECT_EQ(warned, f > 1) << r.output;
+  }
+}
+
+TEST(Cli, ACollapsingPackingIsWarnedAboutOnceWithItsContactsAndOverlap) {
+  // Cubic lattices of 6 x 6 x 6 spheres (R = 0.25 um, nothing acting on them, no walls): at a
+  // spacing of 0.3 um each sphere overlaps its 6 axis and 12 face-diagonal neighbours (0.3 and
+  // 0.42 < 2R, the body diagonal's 0.52 is not), by 0.8 R at the axis; at 0.45 um only the 6 axis
+  // neighbours. The contacts per particle are counted here by brute force: above 12 (the most
+  // equal spheres can touch without overlapping) the run warns once, and summary.json's
+  // "collapse" gives the step, that count and the overlap; below it says null.
+  const fs::path d = scratch("collapse");
+  const double R = 0.25e-6;
+  for (const double s : {0.3e-6, 0.45e-6}) {
+    std::string csv = "id,body,x,y,z,vx,vy,vz,wx,wy,wz,radius\n";
+    std::vector<std::array<double, 3>> at;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j)
+        for (int k = 0; k < 6; ++k) {
+          at.push_back({1e-6 + i * s, 1e-6 + j * s, 1e-6 + k * s});
+          char row[160];
+          std::snprintf(row, sizeof row, "%zu,-1,%.17g,%.17g,%.17g,0,0,0,0,0,0,%.17g\n", at.size(), at.back()[0],
+                        at.back()[1], at.back()[2], R);
+          csv += row;
+        }
+    long pairs = 0;
+    for (size_t a = 0; a < at.size(); ++a)
+      for (size_t b = a + 1; b < at.size(); ++b)
+        pairs += std::hypot(at[a][0] - at[b][0], at[a][1] - at[b][1], at[a][2] - at[b][2]) < 2 * R;
+    const double z = 2.0 * double(pairs) / double(at.size());
+    const std::string name = s < 0.4e-6 ? "dense" : "loose";
+    write(d / (name + ".csv"), csv);
+    write(d / (name + ".toml"), "[scene]\nfile = \"" + (d / (name + ".csv")).string() + "\"\n" + kQuiet);
+    const Result r = run_cli("run " + (d / (name + ".toml")).string() + " --run.max_steps 3 --out " + (d / name).string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    const auto c = nlohmann::json::parse(std::ifstream(d / name / "summary.json"))["collapse"];
+    const size_t said = r.output.find("the packing is collapsing");
+    if (z > 12) {
+      EXPECT_DOUBLE_EQ(z, 2.0 * 1440 / 216);   // 540 axis and 900 face-diagonal pairs
+      ASSERT_TRUE(c.is_object()) << r.output;
+      EXPECT_EQ(c["step"], 1);
+      EXPECT_DOUBLE_EQ(c["contacts_per_particle"].get<double>(), z);
+      EXPECT_NEAR(c["max_overlap_ratio"].get<double>(), (2 * R - s) / R, 1e-6);
+      ASSERT_NE(said, std::string::npos) << r.output;
+      EXPECT_EQ(r.output.find("the packing is collapsing", said + 1), std::string::npos) << "warned twice";
+    } else {
+      EXPECT_DOUBLE_EQ(z, 2.0 * 540 / 216);
+      EXPECT_TRUE(c.is_null()) << c.dump();
+      EXPECT_EQ(said, std::string::npos) << r.output;
+    }
   }
 }
 

@@ -197,9 +197,11 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-json run_workload(const Workload& w, const std::string& data, int steps, int warmup, int repeats) {
+json run_workload(const Workload& w, const std::string& data, int steps, int warmup, int repeats,
+                  const std::string& list) {
   json r;
   r["scene"] = w.name;
+  r["list"] = list;
   r["backend"] = DRYDEM_BACKEND_NAME;
   r["precision"] = sizeof(drydem::Real) == 8 ? "double" : "float";
   r["threads"] = omp_get_max_threads();
@@ -209,6 +211,7 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
   r["repeats"] = repeats;
 
   drydem::Config cfg = peer_config(data);
+  cfg.neighbor.list = list;
   cfg.scene.tile_x = w.tile_x;
   cfg.scene.tile_y = w.tile_y;
   if (w.keep > 0) cfg.scene.max_z = cut_height(drydem::read_scene_csv(data), w.keep);
@@ -343,7 +346,7 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
 
 int main(int argc, char** argv) {
   CLI::App app{"drydem throughput benchmark: particle-steps/s of the step pipeline on dense Hertz packings"};
-  std::string data = DRYDEM_DEFAULT_DATA, json_file;
+  std::string data = DRYDEM_DEFAULT_DATA, json_file, list = "auto";
   std::vector<std::string> scenes;
   int steps = 0, warmup = 50, repeats = 3, threads = 0;
   std::vector<std::string> names;
@@ -360,6 +363,9 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "OpenMP threads (0: the runtime's default)")->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--json", json_file, "also write the JSON to this file");
+  app.add_option("--list", list, "neighbour list: full (the device's, one thread a particle), half (host only) or auto")
+      ->check(CLI::IsMember({"full", "half", "auto"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   if (threads > 0) omp_set_num_threads(threads);
@@ -379,7 +385,7 @@ int main(int argc, char** argv) {
                                  [&](const Workload& w) { return w.name == name; });
     const int s = steps > 0 ? steps : it->default_steps;
     try {
-      out["results"].push_back(run_workload(*it, data, s, warmup, repeats));
+      out["results"].push_back(run_workload(*it, data, s, warmup, repeats, list));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "throughput: %s: error: %s\n", name.c_str(), e.what());
       out["results"].push_back({{"scene", name}, {"error", e.what()}});

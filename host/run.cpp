@@ -407,9 +407,7 @@ class RunSession {
                  E().features().binder, E().features().wall, E().features().gravity, E().features().drag);
     tty_ = cfg_.run.progress && isatty(2);
     t0_ = last_progress_ = last_log_ = last_ckpt_ = Clock::now();
-    steps0_ = E().steps();
-    time0_ = E().time();
-    mark_[0] = mark_[1] = {t0_, steps0_, time0_};
+    mark_[0] = mark_[1] = {t0_, E().steps(), E().time()};
     fixed_warned_ = resume_ && E().fixed_dt_ratio() > 1;   // a resumed run was warned before its checkpoint
   }
 
@@ -692,8 +690,7 @@ class RunSession {
   static constexpr int kCollapseContacts = 12;   // the kissing number of equal spheres
   nlohmann::json collapse_;   // null until warn_collapse() has spoken
   Clock::time_point t0_, last_progress_, last_log_, last_ckpt_;
-  long long steps0_ = 0, checkpoints_ = 0;
-  double time0_ = 0;
+  long long checkpoints_ = 0;
   struct Mark { Clock::time_point at; long long steps; double time; };
   Mark mark_[2];
   std::string status_ = "completed", message_;

@@ -22,11 +22,12 @@ inline Real tangential_stiffness(Real G_eff, Real R_eff, Real h) {
 
 // Turns a stored tangential vector (a spring, a bond's shear or bending) into the plane normal to
 // the current n, keeping its length.
+// One root of the squared ratio instead of a root of each length and their ratio.
 DRYDEM_INLINE Vec3 into_tangent_plane(Vec3 v, Vec3 n) {
-  const Real len0 = norm(v);
+  const Real len0sq = norm2(v);
   v = v - dot(v, n) * n;
-  const Real len1 = norm(v);
-  return len1 > Real(0) ? (len0 / len1) * v : v;
+  const Real len1sq = norm2(v);
+  return len1sq > Real(0) ? std::sqrt(len0sq / len1sq) * v : v;
 }
 
 // Updates zeta in place and returns the tangential force on i.
@@ -35,10 +36,13 @@ DRYDEM_INLINE Vec3 tangential_spring(Vec3& zeta, Vec3 n, Vec3 vt, Real kt, Real 
   zeta += dt * vt;
   Vec3 ft = -kt * zeta;
   const Real limit = mu * (fn > Real(0) ? fn : Real(0));
-  const Real fmag = norm(ft);
-  if (fmag > limit) {
+  // Compared squared: a sticking contact, the common case, takes no root here, and the test
+  // does not wait on one (the pair kernel is bound by the latency of its longest chain).
+  const Real fmag2 = norm2(ft);
+  if (fmag2 > limit * limit) {
     // Sliding: force at the Coulomb limit, spring shortened to match it.
-    const Real s = fmag > Real(0) ? limit / fmag : Real(0);
+    const Real fmag = std::sqrt(fmag2);
+    const Real s = limit / fmag;   // fmag > limit >= 0
     ft = s * ft;
     zeta = s * zeta;
   }

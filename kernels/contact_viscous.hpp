@@ -43,10 +43,12 @@ inline Real damped_normal_force(Real E_eff, Real eta_eff, Real R_eff, Real h, Re
   if (eta_eff == Real(0)) return fe;
   const Real c = eta_eff * s;
   const Real g = Real(0.5) * dt * im;
+  // The reciprocal does not wait on the old overlap's root, so the division leaves the chain.
+  const Real r = Real(1) / (1 + g * c);
   const Real h_old = h + dt * vm;
   const Real s_old = std::sqrt(h_old > Real(0) ? R_eff * h_old : Real(0));
   const Real f_old = (Real(2) / Real(3) * E_eff * h_old - eta_eff * (2 * vm - un)) * s_old;
-  const Real vn = (un + g * (fe - f_old)) / (1 + g * c);
+  const Real vn = (un + g * (fe - f_old)) * r;
   return fe - c * vn;
 }
 

@@ -64,18 +64,24 @@ DRYDEM_INLINE Particle load(const ParticleView& p, Index i, Real front_z) {
 // The point between i and j where a tangential spring or a bond acts, the middle of their overlap
 // (or gap h < 0): branch vectors from each centre, and its tangential velocity, i's side against
 // j's (v_c = v_i + w_i x l_i - v_j - w_j x l_j, less its normal part).
+// With l_i = -a_i n and l_j = a_j n (a_i = R_i - h/2, a_j = R_j - h/2) the spins add nothing
+// normal, so v_t = v_ij - (v_ij . n) n - (a_i w_i + a_j w_j) x n: one cross product, exactly
+// antisymmetric under i <-> j as before.
 struct ContactPoint {
   Vec3 li, lj, vt;
+  Real ai, aj;   // |l_i|, |l_j|
 };
 DRYDEM_INLINE ContactPoint contact_point(const ParticleView& p, Index j, const Particle& a, Real Rj, const Vec3& nrm,
                                          Real h) {
   ContactPoint q;
   const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
   const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
-  q.li = -(a.R - Real(0.5) * h) * nrm;
-  q.lj = (Rj - Real(0.5) * h) * nrm;
-  const Vec3 vc = (a.v + cross(a.w, q.li)) - (vj + cross(wj, q.lj));
-  q.vt = vc - dot(vc, nrm) * nrm;
+  q.ai = a.R - Real(0.5) * h;
+  q.aj = Rj - Real(0.5) * h;
+  q.li = -q.ai * nrm;
+  q.lj = q.aj * nrm;
+  const Vec3 vij = a.v - vj;
+  q.vt = (vij - dot(vij, nrm) * nrm) - cross(q.ai * a.w + q.aj * wj, nrm);
   return q;
 }
 
@@ -159,8 +165,9 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     return out;
   }
   const Real dist = std::sqrt(d2);
+  // 1/dist as dist / d2: the division runs beside the root instead of after it.
   // Coincident centres: a defined normal, opposite for (i, j) and (j, i).
-  const Vec3 nrm = dist > Real(0) ? (Real(1) / dist) * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
+  const Vec3 nrm = d2 > Real(0) ? (dist * (Real(1) / d2)) * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
   const Real h = sum - dist;
   Real fn_total = 0;
   if (h > Real(0)) {
@@ -177,8 +184,10 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
       const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, h), fn, c.mu_coulomb, s.dt);
       nl.zx[slot] = zeta.x; nl.zy[slot] = zeta.y; nl.zz[slot] = zeta.z;
       out.f = ft;
-      out.ti = cross(q.li, ft);
-      out.tj = cross(q.lj, -ft);
+      // l_i x f_t and l_j x (-f_t), both along n x f_t.
+      const Vec3 nf = cross(nrm, ft);
+      out.ti = -q.ai * nf;
+      out.tj = -q.aj * nf;
     }
     if (kRolling) out.roll = rolling_limit(c.mu_roll, fn);
   } else if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {

@@ -71,8 +71,9 @@ struct ContactPoint {
   Vec3 li, lj, vt;
   Real ai, aj;   // |l_i|, |l_j|
 };
+// vm: (v_i - v_j) . n, which the caller has.
 DRYDEM_INLINE ContactPoint contact_point(const ParticleView& p, Index j, const Particle& a, Real Rj, const Vec3& nrm,
-                                         Real h) {
+                                         Real h, Real vm) {
   ContactPoint q;
   const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
   const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
@@ -80,8 +81,7 @@ DRYDEM_INLINE ContactPoint contact_point(const ParticleView& p, Index j, const P
   q.aj = Rj - Real(0.5) * h;
   q.li = -q.ai * nrm;
   q.lj = q.aj * nrm;
-  const Vec3 vij = a.v - vj;
-  q.vt = (vij - dot(vij, nrm) * nrm) - cross(q.ai * a.w + q.aj * wj, nrm);
+  q.vt = ((a.v - vj) - vm * nrm) - cross(q.ai * a.w + q.aj * wj, nrm);
   return q;
 }
 
@@ -102,7 +102,8 @@ DRYDEM_INLINE void binder_term(PairTerm& out, const ParticleView& p, const Neigh
     b.twist = nl.btw[slot];
     const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
     const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
-    const ContactPoint q = contact_point(p, j, a, Rj, nrm, h);
+    const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
+    const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, dot(a.v - vj, nrm));
     const BondTerm t = bond_term(b, c.binder, c.binder.radius_ratio * Rmin, dist, nrm, q.li, q.lj, q.vt, a.w - wj,
                                  Real(0.5) * dot(a.w + wj, nrm), dot(a.u - uj, nrm), s.dt);
     if (t.broken) {
@@ -165,21 +166,27 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     return out;
   }
   const Real dist = std::sqrt(d2);
-  // 1/dist as dist / d2: the division runs beside the root instead of after it.
+  // 1/dist as dist / d2: the division runs beside the root instead of after it. The relative
+  // velocities' components along d, too, are formed beside the root, and scaled by 1/dist
+  // after it: the kernel is bound by the latency of the chain from d2 to the Coulomb test.
   // Coincident centres: a defined normal, opposite for (i, j) and (j, i).
-  const Vec3 nrm = d2 > Real(0) ? (dist * (Real(1) / d2)) * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
+  const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
+  const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
+  const Real vd = dot(a.v - vj, d), ud = dot(a.u - uj, d);
+  const Real inv = dist * (Real(1) / d2);
+  const Vec3 nrm = d2 > Real(0) ? inv * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
   const Real h = sum - dist;
   Real fn_total = 0;
   if (h > Real(0)) {
     const Real Reff = a.R * Rj / sum;
-    const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
-    const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
     const Real im = a.im + pair_inv_mass(p, j);
-    const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, dot(a.u - uj, nrm), dot(a.v - vj, nrm), s.dt, im);
+    const Real vm = d2 > Real(0) ? vd * inv : dot(a.v - vj, nrm);
+    const Real un = d2 > Real(0) ? ud * inv : dot(a.u - uj, nrm);
+    const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, un, vm, s.dt, im);
     fn_total = fn;
     out.ratio = h / (a.R < Rj ? a.R : Rj);
     if (kFriction) {
-      const ContactPoint q = contact_point(p, j, a, Rj, nrm, h);
+      const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, vm);
       Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
       const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, h), fn, c.mu_coulomb, s.dt);
       nl.zx[slot] = zeta.x; nl.zy[slot] = zeta.y; nl.zz[slot] = zeta.z;
@@ -340,7 +347,8 @@ struct BufferReaction {
 
 // Host half list: pair (i, j) is stored once, at the smaller index. Each thread adds its
 // pairs into its own buffer (the engine's, `buf`); the buffers are summed in a fixed order,
-// so the result depends only on the thread count.
+// so the result depends only on the thread count. The pass that sums them leaves them zero for
+// the next call (a new or grown buffer is zero too), so no pass of its own clears them.
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
 PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
                          std::vector<Real>* half_buffers) {
@@ -358,9 +366,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
 #pragma omp single
     used = omp_get_num_threads();
     Real* b = buf.data() + stride * t;
-    for (std::size_t k = 0; k < stride; ++k) b[k] = 0;
     const BufferReaction react{b};
-#pragma omp barrier
 #pragma omp for schedule(static)
     for (Index i = 0; i < n; ++i) {
       Vec3 F{0, 0, 0}, T{0, 0, 0};
@@ -376,8 +382,11 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
     for (Index i = 0; i < n; ++i) {
       Real v[7] = {0, 0, 0, 0, 0, 0, 0};
       for (int u = 0; u < used; ++u) {
-        const Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
-        for (int k = 0; k < 7; ++k) v[k] += bi[k];
+        Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
+        for (int k = 0; k < 7; ++k) {
+          v[k] += bi[k];
+          bi[k] = 0;
+        }
       }
       p.fx[i] = v[0]; p.fy[i] = v[1]; p.fz[i] = v[2];
       p.tx[i] = v[3]; p.ty[i] = v[4]; p.tz[i] = v[5];

@@ -22,11 +22,14 @@ inline Real tangential_stiffness(Real G_eff, Real R_eff, Real h) {
 
 // Turns a stored tangential vector (a spring, a bond's shear or bending) into the plane normal to
 // the current n, keeping its length.
-// One root of the squared ratio instead of a root of each length and their ratio.
+// One root of the squared ratio instead of a root of each length and their ratio; the new
+// squared length is the old less the square of the normal part (|n| = 1), which does not wait
+// for the turned vector.
 DRYDEM_INLINE Vec3 into_tangent_plane(Vec3 v, Vec3 n) {
   const Real len0sq = norm2(v);
-  v = v - dot(v, n) * n;
-  const Real len1sq = norm2(v);
+  const Real vn = dot(v, n);
+  const Real len1sq = len0sq - vn * vn;
+  v = v - vn * n;
   return len1sq > Real(0) ? std::sqrt(len0sq / len1sq) * v : v;
 }
 

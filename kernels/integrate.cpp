@@ -13,6 +13,7 @@
 #include "drag.hpp"
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
+#include "max_key.hpp"
 #include "periodic.hpp"
 
 namespace drydem {
@@ -46,32 +47,64 @@ DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s
 
 // The test the host repeats to name the particle (Engine::check_finite): position, force and
 // the squared acceleration, speed and spin all finite (a square overflows before a value does).
-inline bool state_finite(const ParticleView& p, Index i, Real a2, Real v2, Real w2) {
+DRYDEM_INLINE bool state_finite(const ParticleView& p, Index i, Real a2, Real v2, Real w2) {
   return std::isfinite(p.x[i]) && std::isfinite(p.y[i]) && std::isfinite(p.z[i]) && std::isfinite(p.fx[i]) &&
          std::isfinite(p.fy[i]) && std::isfinite(p.fz[i]) && std::isfinite(a2) && std::isfinite(v2) &&
          std::isfinite(w2);
+}
+
+// The loop bodies. Each pass runs its body in one of two loops: with drag (exp has no vector
+// form here) or without it, where the host runs the particles 4 to a vector (omp simd). The two
+// give the same bits: the same operations on each particle, contracted alike.
+DRYDEM_INLINE void kick_drift_one(const ParticleView& p, Index i, const Box& box, const StepParams& s, bool grav,
+                                  bool drag, bool roll, Real h, RealKey& disp2) {
+  if (p.body[i] >= 0) return;   // platelet constituents follow their body
+  half_kick(p, i, s, grav, drag, roll, h, true);
+  const Real dt = s.dt;
+  Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
+  if (box.periodic_x) x = wrap(x, box.lx);
+  if (box.periodic_y) y = wrap(y, box.ly);
+  p.x[i] = x; p.y[i] = y;
+  p.z[i] += dt * p.vz[i];
+  const RealKey d2 = max_key(displacement2(p, i, box));
+  disp2 = d2 > disp2 ? d2 : disp2;
+}
+
+// Written without an early return for constituents: the vectorizer takes a floating-point sum
+// only where every particle adds to it (a constituent adds 0).
+DRYDEM_INLINE void kick_one(const ParticleView& p, Index i, const StepParams& s, bool grav, bool drag, bool roll,
+                            Real h, RealKey& amax2, RealKey& vmax2, Real& ke, Index& bad) {
+  const bool free = p.body[i] < 0;   // constituents follow their body
+  if (free) half_kick(p, i, s, grav, drag, roll, h);
+  const Real im = p.inv_mass[i];
+  Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
+  if (grav) { ax += s.gx; ay += s.gy; az += s.gz; }
+  const Real a2 = ax * ax + ay * ay + az * az;
+  const Real v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
+  const Real w2 = p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i];
+  const RealKey ka = free ? max_key(a2) : RealKey(0), kv = free ? max_key(v2) : RealKey(0);
+  amax2 = ka > amax2 ? ka : amax2;
+  vmax2 = kv > vmax2 ? kv : vmax2;
+  const Real e = Real(0.5) * (v2 / im + w2 / p.inv_inertia[i]);
+  ke += free ? e : Real(0);
+  bad += (free && !state_finite(p, i, a2, v2, w2)) ? 1 : 0;
 }
 
 }  // namespace
 
 Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   const Index n = p.n;
-  const Real h = Real(0.5) * s.dt, dt = s.dt;
-  const bool grav = f.gravity, drag = f.drag, roll = f.rolling;
-  Real disp2 = 0;
-  DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
-  for (Index i = 0; i < n; ++i) {
-    if (p.body[i] >= 0) continue;   // platelet constituents follow their body
-    half_kick(p, i, s, grav, drag, roll, h, true);
-    Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
-    if (box.periodic_x) x = wrap(x, box.lx);
-    if (box.periodic_y) y = wrap(y, box.ly);
-    p.x[i] = x; p.y[i] = y;
-    p.z[i] += dt * p.vz[i];
-    const Real d2 = displacement2(p, i, box);
-    disp2 = d2 > disp2 ? d2 : disp2;
+  const Real h = Real(0.5) * s.dt;
+  const bool grav = f.gravity, roll = f.rolling;
+  RealKey disp2 = 0;
+  if (f.drag) {
+    DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
+    for (Index i = 0; i < n; ++i) kick_drift_one(p, i, box, s, grav, true, roll, h, disp2);
+  } else {
+    DRYDEM_FOR_REDUCE_SIMD((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
+    for (Index i = 0; i < n; ++i) kick_drift_one(p, i, box, s, grav, false, roll, h, disp2);
   }
-  return disp2;
+  return from_max_key(disp2);
 }
 
 Real second_displacement2(ParticleView p, Box box, Real first) {
@@ -90,28 +123,22 @@ Real second_displacement2(ParticleView p, Box box, Real first) {
 KickOut kick(Features f, ParticleView p, StepParams s) {
   const Index n = p.n;
   const Real h = Real(0.5) * s.dt;
-  const bool grav = f.gravity, drag = f.drag, roll = f.rolling;
-  Real amax2 = 0, vmax2 = 0, ke = 0;
+  const bool grav = f.gravity, roll = f.rolling;
+  RealKey amax2 = 0, vmax2 = 0;
+  Real ke = 0;
   Index bad = 0;
-  DRYDEM_FOR_REDUCE((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
-                    firstprivate(p, s))
-  for (Index i = 0; i < n; ++i) {
-    if (p.body[i] >= 0) continue;
-    half_kick(p, i, s, grav, drag, roll, h);
-    const Real im = p.inv_mass[i];
-    Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
-    if (grav) { ax += s.gx; ay += s.gy; az += s.gz; }
-    const Real a2 = ax * ax + ay * ay + az * az;
-    const Real v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-    const Real w2 = p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i];
-    amax2 = a2 > amax2 ? a2 : amax2;
-    vmax2 = v2 > vmax2 ? v2 : vmax2;
-    ke += Real(0.5) * (v2 / im + w2 / p.inv_inertia[i]);
-    if (!state_finite(p, i, a2, v2, w2)) bad += 1;
+  if (f.drag) {
+    DRYDEM_FOR_REDUCE((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
+                      firstprivate(p, s))
+    for (Index i = 0; i < n; ++i) kick_one(p, i, s, grav, true, roll, h, amax2, vmax2, ke, bad);
+  } else {
+    DRYDEM_FOR_REDUCE_SIMD((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
+                           firstprivate(p, s))
+    for (Index i = 0; i < n; ++i) kick_one(p, i, s, grav, false, roll, h, amax2, vmax2, ke, bad);
   }
   KickOut out;
-  out.a_max = std::sqrt(amax2);
-  out.v_max = std::sqrt(vmax2);
+  out.a_max = std::sqrt(from_max_key(amax2));
+  out.v_max = std::sqrt(from_max_key(vmax2));
   out.kinetic = ke;
   out.nonfinite = bad;
   return out;

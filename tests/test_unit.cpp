@@ -1,6 +1,8 @@
 // Unit tier: each contact evaluator against its formula, in seconds.
 #include <gtest/gtest.h>
 #include <cmath>
+#include <iterator>
+#include <limits>
 #include <random>
 #include "contact_bridge.hpp"
 #include "contact_friction.hpp"
@@ -8,6 +10,7 @@
 #include "contact_rolling.hpp"
 #include "contact_viscous.hpp"
 #include "drag.hpp"
+#include "max_key.hpp"
 
 using namespace drydem;
 
@@ -147,6 +150,27 @@ TEST(Rolling, StopNeverReversesAndIsFiniteAtRest) {
   }
   EXPECT_EQ(rolling_limit(0.3e-3, -1.0), 0);   // tensile contact: no resistance
   EXPECT_NEAR(rolling_limit(0.3e-3, 2.0), 0.6e-3, 1e-3 * kEps);
+}
+
+// The integer keys of the vectorized max reductions (max_key.hpp) order non-negative values as
+// the values themselves, from zero through the subnormals to infinity, come back bit for bit,
+// and pass over NaN and negatives (key 0), as the compare they replace did.
+TEST(MaxKey, OrdersNonNegativeValuesAndPassesOverNaN) {
+  const Real v[] = {Real(0), std::numeric_limits<Real>::denorm_min(), std::numeric_limits<Real>::min(),
+                    Real(1e-30), Real(0.5), Real(1), Real(1) + std::numeric_limits<Real>::epsilon(), Real(3e30),
+                    std::numeric_limits<Real>::max(), std::numeric_limits<Real>::infinity()};
+  for (std::size_t k = 0; k < std::size(v); ++k) {
+    EXPECT_EQ(from_max_key(max_key(v[k])), v[k]) << k;
+    if (k > 0) EXPECT_GT(max_key(v[k]), max_key(v[k - 1])) << k;
+  }
+  EXPECT_EQ(max_key(std::numeric_limits<Real>::quiet_NaN()), 0);
+  EXPECT_EQ(max_key(-std::numeric_limits<Real>::quiet_NaN()), 0);
+  EXPECT_EQ(max_key(Real(-1)), 0);
+  EXPECT_EQ(max_key(-std::numeric_limits<Real>::infinity()), 0);
+  // A max over keys is the max over the values, NaN left out.
+  RealKey m = 0;
+  for (Real x : {Real(2), std::numeric_limits<Real>::quiet_NaN(), Real(7), Real(3)}) m = max_key(x) > m ? max_key(x) : m;
+  EXPECT_EQ(from_max_key(m), Real(7));
 }
 
 TEST(LiquidBridge, RichefeuLawAgainstSeparation) {

@@ -24,6 +24,14 @@
 #define DRYDEM_FOR_REDUCE(reds, vars, ...) \
   DRYDEM_PRAGMA(omp parallel for schedule(static) DRYDEM_UNPAREN reds __VA_ARGS__)
 #endif
+// DRYDEM_FOR_REDUCE_SIMD: the same, and on the host also `simd`: the loop's particles go 4 to
+// a vector (AVX2, double). Only for bodies without calls that have no vector form (exp).
+#if defined(DRYDEM_OFFLOAD)
+#define DRYDEM_FOR_REDUCE_SIMD(reds, vars, ...) DRYDEM_FOR_REDUCE(reds, vars, __VA_ARGS__)
+#else
+#define DRYDEM_FOR_REDUCE_SIMD(reds, vars, ...) \
+  DRYDEM_PRAGMA(omp parallel for simd schedule(static) DRYDEM_UNPAREN reds __VA_ARGS__)
+#endif
 #define DRYDEM_ATOMIC_CAPTURE DRYDEM_PRAGMA(omp atomic capture)
 #define DRYDEM_ATOMIC_UPDATE DRYDEM_PRAGMA(omp atomic update)
 

@@ -8,6 +8,7 @@
 // evaluators in contact_*.hpp. Which terms run is fixed at compile time per variant.
 #include <omp.h>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 #include "contact_binder.hpp"
@@ -30,7 +31,8 @@ struct PairTerm {
   Vec3 ti{0, 0, 0};   // torque on i
   Vec3 tj{0, 0, 0};   // torque on j
   Real roll = 0;      // rolling resistance both particles gain
-  Real ratio = 0;     // overlap / smaller radius (0 without contact)
+  Real h = 0;         // overlap (0 without contact)
+  Real rmin = 1;      // the smaller radius (the overlap ratio is h / rmin)
   Index bond = 0;     // 1: an intact binder bond
   Index broke = 0;    // 1: the bond broke in this evaluation
   Real bond_L = kNoBondLength;   // an intact bond's rest length / min(R_i, R_j)
@@ -184,7 +186,8 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     const Real un = d2 > Real(0) ? ud * inv : dot(a.u - uj, nrm);
     const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, un, vm, s.dt, im);
     fn_total = fn;
-    out.ratio = h / (a.R < Rj ? a.R : Rj);
+    out.h = h;
+    out.rmin = a.R < Rj ? a.R : Rj;
     if (kFriction) {
       const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, vm);
       Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
@@ -225,11 +228,19 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
 }
 
 // Adds a term's force, torque on i and rolling limit to particle i's sums.
+// The overlap ratio is divided out only where it may be a new largest one: the test against
+// hmax r_min, lowered by 4 epsilon (more than its three roundings and the division's), passes
+// every ratio that the division would find above hmax, so hmax is exactly the largest ratio,
+// for one division per particle mostly instead of one per contact.
 DRYDEM_INLINE void add_to_i(const PairTerm& t, Vec3& F, Vec3& T, Real& L, Real& hmax) {
   F += t.f;
   T += t.ti;
   L += t.roll;
-  hmax = t.ratio > hmax ? t.ratio : hmax;
+  constexpr Real kLow = Real(1) - 4 * std::numeric_limits<Real>::epsilon();
+  if (t.h > hmax * t.rmin * kLow) {
+    const Real ratio = t.h / t.rmin;
+    hmax = ratio > hmax ? ratio : hmax;
+  }
 }
 
 // The printing plate at z = 0: a flat of infinite radius, R_eff = R_i, at rest.
@@ -245,7 +256,8 @@ DRYDEM_INLINE PairTerm wall_term(const ParticleView& p, Index i, const Particle&
   const Vec3 nrm{0, 0, 1};
   const Real fn = damped_normal_force(c.E_eff, c.eta_contact, a.R, h, a.u.z, a.v.z, s.dt, a.im);
   out.f.z = fn;
-  out.ratio = h / a.R;
+  out.h = h;
+  out.rmin = a.R;
   if (kFriction) {
     const Vec3 li = -(a.R - Real(0.5) * h) * nrm;
     const Vec3 vc = a.v + cross(a.w, li);
@@ -294,7 +306,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
       continue;
     add_to_i(t, F, T, L, hmax);
     react(j, t);
-    if (t.ratio > Real(0)) contacts += React::kSides;
+    if (t.h > Real(0)) contacts += React::kSides;
   }
   if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
 }

@@ -492,6 +492,54 @@ TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
   EXPECT_EQ(full.last_pair().contacts, half.last_pair().contacts);
 }
 
+// The largest overlap ratio the force pass reports (it divides only where a ratio may beat the
+// largest so far) is the brute-force largest over every pair, h / min(R_i, R_j), and the plate,
+// h / R, on both lists: in a sparse packing the plate's is the largest, in a dense one a pair's.
+TEST(PairForces, TheLargestOverlapRatioIsTheBruteForceOne) {
+  for (const int count : {144, 500})
+  for (const bool wall : {true, false})
+    for (const char* kind : {"full", "half"}) {
+      if (std::string(kind) == "half" && !half_list_supported()) continue;
+      Config c = packing_config(true, 3.3e-6, 3.3e-6);
+      c.neighbor.list = kind;
+      c.wall.enabled = wall;
+      Scene sc;
+      if (count == 500) {
+        sc = random_packing(count, 3.3e-6, 3.3e-6, 3e-6, 31, 0.2e-6, 0.3e-6, 0.0);
+      } else {   // a lattice at 0.55 um of radii 0.2 to 0.3 um: overlaps up to a quarter of R
+        std::mt19937_64 rng(31);
+        std::uniform_real_distribution<double> u(0.2e-6, 0.3e-6);
+        for (int k = 0; k < 6 * 6 * 4; ++k)
+          add(sc, 0.55e-6 * (k % 6), 0.55e-6 * (k / 6 % 6), 0.55e-6 * (k / 36), 0, 0, 0, 0, 0, 0, u(rng));
+      }
+      for (double& z : sc.z) z += 0.3e-6;   // clear of the plate (R <= 0.3 um) but one:
+      sc.z[7] = 0.4 * sc.radius[7];          // into the plate by 0.6 R
+      Engine e(c, sc);
+      auto& st = e.store();
+      st.x.pull(); st.y.pull(); st.z.pull(); st.radius.pull();
+      double best = 0, plate = 0;
+      const Index n = e.size();
+      for (Index i = 0; i < n; ++i) {
+        plate = std::max(plate, (double(st.radius[i]) - st.z[i]) / st.radius[i]);
+        for (Index j = i + 1; j < n; ++j) {
+          const double dx = min_image(double(st.x[i]) - st.x[j], c.box.lx, true);
+          const double dy = min_image(double(st.y[i]) - st.y[j], c.box.ly, true);
+          const double dz = double(st.z[i]) - st.z[j];
+          const double h = double(st.radius[i]) + st.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+          best = std::max(best, h / std::min<double>(st.radius[i], st.radius[j]));
+        }
+      }
+      ASSERT_GT(best, 0.02) << "the packing must overlap";
+      std::printf("largest overlap ratio: pairs %.6f, plate %.6f (%d particles, %s list)\n", best, plate, count, kind);
+      if (count == 144) EXPECT_LT(best, plate);   // the plate's is the one to find
+      else EXPECT_GT(best, plate);
+      const double expect = wall ? std::max(best, plate) : best;
+      if (wall) EXPECT_NEAR(plate, 0.6, 1e-6);
+      const double tol = sizeof(Real) == 8 ? 1e-12 : 1e-5;
+      EXPECT_NEAR(double(e.last_pair().max_overlap_ratio), expect, tol * expect) << kind << " wall " << wall;
+    }
+}
+
 TEST(Scenes, TiledFileSceneFillsTheLargerBoxWithoutNewOverlaps) {
   // Tiling copies the periodic scene side by side: the engine's box grows with it, so the
   // copies neither sit on each other nor change any contact.

@@ -26,8 +26,8 @@ class Blob {
     static_assert(std::is_trivially_copyable_v<T>);
     bytes_.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
-  template <class T>
-  void put(const std::vector<T>& v) {
+  template <class T, class A>
+  void put(const std::vector<T, A>& v) {
     put(static_cast<std::uint64_t>(v.size()));
     bytes_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }

@@ -713,7 +713,7 @@ template <class T>
 void get_slots(BlobReader& r, DeviceArray<T>& a, Index n, Index max_nb, const char* what) {
   get_array(r, a, what);
   if (kOffload) return;
-  const std::vector<T> v = a.host_vector();   // as written: the device's order
+  const std::vector<T> v(a.host_vector().begin(), a.host_vector().end());   // as written: the device's order
   T* h = a.host_for_overwrite();
   each_slot(n, max_nb, [&](std::size_t dev, Index here) { h[here] = v[dev]; });
   a.push();

@@ -1,6 +1,7 @@
 // Backend tier: the device has memory of its own on offload builds (X86 emulated device in
 // CI), so a kernel's result reaches the host only through an explicit pull.
 #include <gtest/gtest.h>
+#include <cstdint>
 #include <algorithm>
 #include <numeric>
 #include "commands.hpp"
@@ -84,6 +85,26 @@ TEST(Backends, EngineStateIsDeviceResidentAndPulledForSnapshots) {
   const double t = 1e-5;
   EXPECT_NEAR(q.z[0], 5e-6 - 0.5 * 9.81 * t * t, sizeof(Real) == 8 ? 1e-15 : 2e-12);
   EXPECT_NEAR(q.vz[0], -9.81 * t, sizeof(Real) == 8 ? 1e-15 : 1e-9);
+}
+
+// The host copies of arrays of 2 MiB and more start on a 2 MiB boundary, where the system can
+// give them huge pages (huge_pages.hpp); smaller ones come from the ordinary heap. Both hold
+// what was assigned, keep it through a move, and give their memory back on reassignment.
+TEST(Backends, LargeHostArraysStartOnAHugePageBoundary) {
+  DeviceArray<double> big(kHugePage / sizeof(double) + 1, 2.5), small(1000, 1.5);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(big.host_for_overwrite()) % kHugePage, 0u);
+  EXPECT_EQ(big[0], 2.5);
+  EXPECT_EQ(big[big.size() - 1], 2.5);
+  EXPECT_EQ(small[999], 1.5);
+  DeviceArray<double> moved(std::move(big));
+  EXPECT_EQ(moved.size(), kHugePage / sizeof(double) + 1);
+  EXPECT_EQ(moved[moved.size() - 1], 2.5);
+  moved.assign(10, 3.0);   // back to the heap
+  EXPECT_EQ(moved[9], 3.0);
+  std::vector<double, HugePageAllocator<double>> v(3 * kHugePage / sizeof(double), 1.0);
+  v.resize(v.size() / 3);   // shrinking keeps the block
+  v.shrink_to_fit();        // and this frees it through the allocator's large branch
+  EXPECT_EQ(v.back(), 1.0);
 }
 
 TEST(Backends, ScanMatchesASerialPrefixSum) {

@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <utility>
 #include <vector>
+#include "drydem/huge_pages.hpp"
 
 namespace drydem {
 
@@ -35,6 +36,8 @@ void device_pull(void* host, std::size_t bytes);      // update from
 template <class T>
 class DeviceArray {
  public:
+  // The host copy: in huge pages where it is large (huge_pages.hpp).
+  using HostVector = std::vector<T, HugePageAllocator<T>>;
   DeviceArray() = default;
   explicit DeviceArray(std::size_t n, T value = T{}) { assign(n, value); }
   DeviceArray(const DeviceArray&) = delete;
@@ -55,7 +58,7 @@ class DeviceArray {
   const T* host() const { check_host(); return host_.data(); }
   T& operator[](std::size_t i) { check_host(); return host_[i]; }
   const T& operator[](std::size_t i) const { check_host(); return host_[i]; }
-  const std::vector<T>& host_vector() const { check_host(); return host_; }
+  const HostVector& host_vector() const { check_host(); return host_; }
   // The host buffer, to be overwritten whole and then pushed (not checked: what it held does
   // not matter).
   T* host_for_overwrite() { return host_.data(); }
@@ -105,7 +108,7 @@ class DeviceArray {
     dev_ = nullptr;
   }
 
-  std::vector<T> host_;
+  HostVector host_;
   T* dev_ = nullptr;
   mutable bool stale_ = false;
 };

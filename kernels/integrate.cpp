@@ -54,8 +54,9 @@ DRYDEM_INLINE bool state_finite(const ParticleView& p, Index i, Real a2, Real v2
 }
 
 // The loop bodies. Each pass runs its body in one of two loops: with drag (exp has no vector
-// form here) or without it, where the host runs the particles 4 to a vector (omp simd). The two
-// give the same bits: the same operations on each particle, contracted alike.
+// form here) or without it, where the host runs the particles 4 to a vector (omp simd).
+// Vectorized or not, a particle gets the same operations, contracted alike, so the same bits;
+// only the kinetic-energy sum adds in another order (as it does with another thread count).
 DRYDEM_INLINE void kick_drift_one(const ParticleView& p, Index i, const Box& box, const StepParams& s, bool grav,
                                   bool drag, bool roll, Real h, RealKey& disp2) {
   if (p.body[i] >= 0) return;   // platelet constituents follow their body

@@ -73,11 +73,10 @@ struct ContactPoint {
   Vec3 li, lj, vt;
   Real ai, aj;   // |l_i|, |l_j|
 };
-// vm: (v_i - v_j) . n, which the caller has.
+// vj: j's velocity and vm: (v_i - v_j) . n, which the caller has.
 DRYDEM_INLINE ContactPoint contact_point(const ParticleView& p, Index j, const Particle& a, Real Rj, const Vec3& nrm,
-                                         Real h, Real vm) {
+                                         Real h, const Vec3& vj, Real vm) {
   ContactPoint q;
-  const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
   const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
   q.ai = a.R - Real(0.5) * h;
   q.aj = Rj - Real(0.5) * h;
@@ -105,7 +104,7 @@ DRYDEM_INLINE void binder_term(PairTerm& out, const ParticleView& p, const Neigh
     const Vec3 wj{p.wx[j], p.wy[j], p.wz[j]};
     const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
     const Vec3 vj{p.vx[j], p.vy[j], p.vz[j]};
-    const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, dot(a.v - vj, nrm));
+    const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, vj, dot(a.v - vj, nrm));
     const BondTerm t = bond_term(b, c.binder, c.binder.radius_ratio * Rmin, dist, nrm, q.li, q.lj, q.vt, a.w - wj,
                                  Real(0.5) * dot(a.w + wj, nrm), dot(a.u - uj, nrm), s.dt);
     if (t.broken) {
@@ -176,20 +175,21 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   const Vec3 uj{p.ux[j], p.uy[j], p.uz[j]};
   const Real vd = dot(a.v - vj, d), ud = dot(a.u - uj, d);
   const Real inv = dist * (Real(1) / d2);
-  const Vec3 nrm = d2 > Real(0) ? inv * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
+  const bool apart = d2 > Real(0);
+  const Vec3 nrm = apart ? inv * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
   const Real h = sum - dist;
   Real fn_total = 0;
   if (h > Real(0)) {
     const Real Reff = a.R * Rj / sum;
     const Real im = a.im + pair_inv_mass(p, j);
-    const Real vm = d2 > Real(0) ? vd * inv : dot(a.v - vj, nrm);
-    const Real un = d2 > Real(0) ? ud * inv : dot(a.u - uj, nrm);
+    const Real vm = apart ? vd * inv : dot(a.v - vj, nrm);
+    const Real un = apart ? ud * inv : dot(a.u - uj, nrm);
     const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, un, vm, s.dt, im);
     fn_total = fn;
     out.h = h;
     out.rmin = a.R < Rj ? a.R : Rj;
     if (kFriction) {
-      const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, vm);
+      const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, vj, vm);
       Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
       const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, h), fn, c.mu_coulomb, s.dt);
       nl.zx[slot] = zeta.x; nl.zy[slot] = zeta.y; nl.zz[slot] = zeta.z;

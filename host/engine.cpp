@@ -83,6 +83,53 @@ NeighborView NeighborList::view() const {
   return v;
 }
 
+void HistoryPack::reserve(Index entries, bool bonds) {
+  // Grown with a quarter to spare; cut back once it holds more than twice what it needs.
+  if (entries <= capacity_ && bonds == bonds_ && capacity_ <= 2 * entries + 1024) return;
+  capacity_ = entries + entries / 4 + 64;
+  bonds_ = bonds;
+  const auto m = static_cast<std::size_t>(capacity_);
+  nbr_.assign(m, 0);
+  zx_.assign(m, 0); zy_.assign(m, 0); zz_.assign(m, 0);
+  flag_.assign(m, 0);
+  for (auto* a : {&bl_, &bsx_, &bsy_, &bsz_, &bpx_, &bpy_, &bpz_, &btw_}) a->assign(bonds ? m : 0, 0);
+}
+
+void HistoryPack::pack(const NeighborList& nl) {
+  const Index n = nl.n();
+  if (n_ != n || start_.size() == 0) {
+    n_ = n;
+    cnt_.assign(static_cast<std::size_t>(n), 0);
+    start_.assign(static_cast<std::size_t>(n) + 1, 0);
+  }
+  if (block_sums_.size() == 0) block_sums_.assign(kScanBlocks, 0);
+  half_ = nl.half;
+  const NeighborView v = nl.view();
+  entries_ = history_count(v, cnt_.device());
+  exclusive_scan(cnt_.device(), start_.device(), n, block_sums_.device(), kScanBlocks);
+  reserve(entries_, nl.bonds);
+  history_pack(v, view());
+}
+
+HistoryView HistoryPack::view() const {
+  HistoryView v;
+  v.n = n_;
+  v.half = half_;
+  v.start = start_.device(); v.nbr = nbr_.device();
+  v.zx = zx_.device(); v.zy = zy_.device(); v.zz = zz_.device();
+  v.flag = flag_.device();
+  if (bonds_) {
+    v.bl = bl_.device(); v.bsx = bsx_.device(); v.bsy = bsy_.device(); v.bsz = bsz_.device();
+    v.bpx = bpx_.device(); v.bpy = bpy_.device(); v.bpz = bpz_.device(); v.btw = btw_.device();
+  }
+  return v;
+}
+
+std::size_t HistoryPack::bytes() const {
+  return cnt_.bytes() + start_.bytes() + block_sums_.bytes() + nbr_.bytes() + 3 * zx_.bytes() + flag_.bytes() +
+         8 * bl_.bytes();
+}
+
 Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   if (sc.lx > 0) cfg_.box.lx = sc.lx;   // a tiled scene fills a larger box
   if (sc.ly > 0) cfg_.box.ly = sc.ly;
@@ -210,8 +257,8 @@ void Engine::check_box_and_list() {
   }
   if (cfg.neighbor.list == "half" && !half_list_supported())
     throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
-  nl_.half = nl_old_.half = cfg.neighbor.list == "half" || (cfg.neighbor.list == "auto" && half_list_supported());
-  nl_.bonds = nl_old_.bonds = feat_.binder;
+  nl_.half = cfg.neighbor.list == "half" || (cfg.neighbor.list == "auto" && half_list_supported());
+  nl_.bonds = feat_.binder;
 }
 
 // The state to the device, the bodies' maps and constituents, the neighbour lists allocated.
@@ -227,7 +274,6 @@ void Engine::to_device(Index n) {
     place_constituents(feat_, store_.view(), bodies_.view(), box_, evaluation_params());
   }
   nl_.allocate(n, cfg.neighbor.max_neighbors);
-  nl_old_.allocate(n, 1);
   block_sums_.assign(kScanBlocks, 0);
 }
 
@@ -327,8 +373,9 @@ void Engine::rebuild() {
   const double cell = 2 * rmax_ + extra_cut_ + cfg_.neighbor.skin;   // the search's reach
   cells_.sort(pv, cell_grid_for(cell, zlo, zhi, n, cfg_.box.periodic, cfg_.box.lx, cfg_.box.ly));
   store_.reorder(cells_.order());
-  // The current list becomes the old one (indices before the reorder).
-  std::swap(nl_, nl_old_);
+  // The current list's history, packed (indices before the reorder): the list is then free
+  // for the new build.
+  history_.pack(nl_);
   // Slots per particle: what the last build needed and a little more (slots_for; the first takes
   // neighbor.max_neighbors). A list grows on overflow and is cut back once it holds more than
   // half as much again as that, so a dense start or a guess does not keep the memory.
@@ -345,10 +392,7 @@ void Engine::rebuild() {
     if (need <= nl_.max_nb()) break;
     nl_.allocate(n, slots_for(need));   // overflow: grow and build again
   }
-  carry_history(nl_.view(), nl_old_.view(), cells_.order());
-  // The old list is dead until the next rebuild overwrites it: it takes the new one's size, so
-  // a list cut back does not wait a rebuild for its twin.
-  if (nl_old_.max_nb() != nl_.max_nb() || nl_old_.n() != n) nl_old_.allocate(n, nl_.max_nb());
+  carry_history(nl_.view(), history_.view(), cells_.order());
   if (feat_.bodies) update_members();
   ++rebuilds_;
 }
@@ -782,7 +826,7 @@ std::size_t Engine::device_bytes() const {
   auto nlb = [](const NeighborList& l) {
     return l.nbr.bytes() + l.count.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
   };
-  return store_.bytes() + nlb(nl_) + nlb(nl_old_) + cells_.bytes();
+  return store_.bytes() + nlb(nl_) + history_.bytes() + cells_.bytes();
 }
 
 }  // namespace drydem

@@ -38,6 +38,27 @@ class NeighborList {
   Index n_ = 0, max_nb_ = 0;
 };
 
+// The contact history a rebuild carries from the old list to the new one (kernels.hpp,
+// HistoryView): only the slots that hold some, so the old list's slots need no second copy.
+// Its entries grow with the contacts and are cut back once they hold twice as many.
+class HistoryPack {
+ public:
+  // Packs nl's history (its indices: the particles' before the rebuild's reorder).
+  void pack(const NeighborList& nl);
+  HistoryView view() const;
+  Index entries() const { return entries_; }
+  std::size_t bytes() const;
+
+ private:
+  void reserve(Index entries, bool bonds);
+  Index n_ = 0, entries_ = 0, capacity_ = 0;
+  bool half_ = false, bonds_ = false;
+  DeviceArray<Index> cnt_, start_, block_sums_, nbr_;
+  DeviceArray<Real> zx_, zy_, zz_;
+  DeviceArray<std::uint8_t> flag_;
+  DeviceArray<Real> bl_, bsx_, bsy_, bsz_, bpx_, bpy_, bpz_, btw_;
+};
+
 // Which bound set the step.
 enum class DtBound : int { Fixed = 0, Paper, Contact, Damping, Ceiling, Drag, Count };
 const char* dt_bound_name(DtBound b);
@@ -122,6 +143,7 @@ class Engine {
   BodyStore& bodies() { return bodies_; }
   Index body_count() const { return bodies_.size(); }
   NeighborList& neighbors() { return nl_; }
+  const HistoryPack& history() const { return history_; }   // as packed at the last rebuild
   // Bytes of device memory held (store, list, history, cells).
   std::size_t device_bytes() const;
 
@@ -149,7 +171,8 @@ class Engine {
   ContactParams cp_;
   Box box_;
   ParticleStore store_;
-  NeighborList nl_, nl_old_;
+  NeighborList nl_;
+  HistoryPack history_;   // the old list's contacts, at a rebuild
   std::vector<Real> half_buffers_;   // a half list's per-thread force buffers (pair_forces)
   BodyStore bodies_;
   DeviceArray<Index> body_key_, body_count_, body_cursor_;

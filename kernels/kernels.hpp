@@ -83,11 +83,30 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
                      Real extra_above);
 // Lowest and highest particle centre (the z extent of the cell grid).
 void z_range(ParticleView p, Real* lo, Real* hi);
-// Carries tangential springs and bridge flags from the old list (old particle indices)
-// into the new one by matching neighbour identities; perm maps new -> old index. A pair a
-// half list stored under its other particle is found there, its spring negated. Binder bonds
-// travel with them where the lists hold them (nl.bl non-null).
-void carry_history(NeighborView nl, NeighborView old, const Index* perm);
+// A list's contact history packed to the slots that carry some (a spring or a flag bit), in
+// the list's slot order: what a rebuild carries from the old list into the new one, held in
+// the memory of the contacts instead of a second list's slots. Particle i's entries are
+// [start[i], start[i + 1]); indices are the old list's.
+struct HistoryView {
+  Index n = 0;
+  bool half = false;     // packed from a half list: a pair is under its smaller index only
+  Index* start;          // n + 1 entries
+  Index* nbr;
+  Real *zx, *zy, *zz;
+  std::uint8_t* flag;
+  Real *bl = nullptr, *bsx = nullptr, *bsy = nullptr, *bsz = nullptr;   // binder bonds, as in
+  Real *bpx = nullptr, *bpy = nullptr, *bpz = nullptr, *btw = nullptr;  // NeighborView
+};
+// history_count: per particle the slots of nl that carry history, into cnt (nl.n entries);
+// returns their total. history_pack: those slots into pk, whose start is the exclusive scan
+// of cnt (a slot without a spring and flags carries nothing: dropping it loses nothing).
+Index history_count(NeighborView nl, Index* cnt);
+void history_pack(NeighborView nl, HistoryView pk);
+// Carries tangential springs and bridge flags from the old list's packed history (old
+// particle indices) into the new list by matching neighbour identities; perm maps new -> old
+// index. A pair a half list stored under its other particle is found there, its spring
+// negated. Binder bonds travel with them where both hold them (nl.bl, old.bl non-null).
+void carry_history(NeighborView nl, HistoryView old, const Index* perm);
 
 // True where pair_forces has the half-list traversal (the host backend).
 bool half_list_supported();

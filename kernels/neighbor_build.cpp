@@ -68,45 +68,84 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
   return maxc;
 }
 
-void carry_history(NeighborView nl, NeighborView old, const Index* perm) {
+namespace {
+
+// Without branches (| on the tests, not ||): whether a slot holds history is as random as the
+// contacts, and a branch on it is mispredicted about as often as it is taken.
+DRYDEM_INLINE Index carries_history(const NeighborView& nl, Index s) {
+  return Index(nl.flag[s] != 0) | Index(nl.zx[s] != Real(0)) | Index(nl.zy[s] != Real(0)) | Index(nl.zz[s] != Real(0));
+}
+
+}  // namespace
+
+Index history_count(NeighborView nl, Index* cnt) {
   const Index n = nl.n;
-  const bool bonds = nl.bl != nullptr && old.bl != nullptr;
-  DRYDEM_FOR(firstprivate(nl, old, perm, bonds))
+  Index total = 0;
+  DRYDEM_FOR_REDUCE((reduction(+ : total)), (total), firstprivate(nl, cnt))
+  for (Index i = 0; i < n; ++i) {
+    const Index c = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+    Index m = 0;
+    for (Index k = 0; k < c; ++k) m += carries_history(nl, nb_slot(i, k, n, nl.max_nb));
+    cnt[i] = m;
+    total += m;
+  }
+  return total;
+}
+
+void history_pack(NeighborView nl, HistoryView pk) {
+  const Index n = nl.n;
+  const bool bonds = nl.bl != nullptr && pk.bl != nullptr;
+  DRYDEM_FOR(firstprivate(nl, pk, bonds))
+  for (Index i = 0; i < n; ++i) {
+    const Index c = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+    // Every slot is written to the next entry, which advances only past one that holds
+    // history: a slot without is overwritten by the next that has some, and once the
+    // particle's entries are full the rest hold none.
+    Index e = pk.start[i];
+    const Index end = pk.start[i + 1];
+    for (Index k = 0; k < c && e < end; ++k) {
+      const Index s = nb_slot(i, k, n, nl.max_nb);
+      pk.nbr[e] = nl.nbr[s];
+      pk.zx[e] = nl.zx[s]; pk.zy[e] = nl.zy[s]; pk.zz[e] = nl.zz[s];
+      pk.flag[e] = nl.flag[s];
+      if (bonds) {
+        pk.bl[e] = nl.bl[s]; pk.btw[e] = nl.btw[s];
+        pk.bsx[e] = nl.bsx[s]; pk.bsy[e] = nl.bsy[s]; pk.bsz[e] = nl.bsz[s];
+        pk.bpx[e] = nl.bpx[s]; pk.bpy[e] = nl.bpy[s]; pk.bpz[e] = nl.bpz[s];
+      }
+      e += carries_history(nl, s);
+    }
+  }
+}
+
+namespace {
+
+// The carry with and without bonds: the bonds' sixteen pointers would crowd the registers of
+// the loop that has none.
+template <bool kBonds>
+void carry(NeighborView nl, HistoryView old, const Index* perm) {
+  const Index n = nl.n;
+  DRYDEM_FOR(firstprivate(nl, old, perm))
   for (Index i = 0; i < n; ++i) {
     const Index oi = perm[i];
     const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
-    const Index ocnt = old.count[oi] < old.max_nb ? old.count[oi] : old.max_nb;
     for (Index k = 0; k < cnt; ++k) {
       const Index s = nb_slot(i, k, n, nl.max_nb);
       const Index oj = perm[nl.nbr[s]];
-      Real zx = 0, zy = 0, zz = 0;
-      std::uint8_t fl = 0;
-      Index from = -1;
-      Real sign = 1;   // -1: the history as seen from the other particle of the pair
-      for (Index q = 0; q < ocnt; ++q) {
-        const Index os = nb_slot(oi, q, old.n, old.max_nb);
-        if (old.nbr[os] == oj) {
-          zx = old.zx[os]; zy = old.zy[os]; zz = old.zz[os]; fl = old.flag[os];
-          from = os;
-          break;
-        }
-      }
-      if (from < 0 && old.half) {   // stored from the other side: the spring seen from j
-        const Index jcnt = old.count[oj] < old.max_nb ? old.count[oj] : old.max_nb;
-        for (Index q = 0; q < jcnt; ++q) {
-          const Index os = nb_slot(oj, q, old.n, old.max_nb);
-          if (old.nbr[os] == oi) {
-            zx = -old.zx[os]; zy = -old.zy[os]; zz = -old.zz[os]; fl = old.flag[os];
-            from = os;
-            sign = -1;
-            break;
-          }
-        }
-      }
+      // A full list holds the pair under both particles; a half list under the smaller old
+      // index only (neighbor_build), and there the history is the one seen from j.
+      const bool mine = !old.half || oi < oj;
+      const Index a = mine ? oi : oj, b = mine ? oj : oi;
+      const Real sign = mine ? Real(1) : Real(-1);
+      Index from = -1;   // a particle's entries are few: all are read, without a branch on each
+      for (Index e = old.start[a], e1 = old.start[a + 1]; e < e1; ++e) from = old.nbr[e] == b ? e : from;
+      const bool has = from >= 0;
+      const Real zx = has ? sign * old.zx[from] : Real(0), zy = has ? sign * old.zy[from] : Real(0),
+                 zz = has ? sign * old.zz[from] : Real(0);
+      const std::uint8_t fl = has ? old.flag[from] : std::uint8_t(0);
       nl.zx[s] = zx; nl.zy[s] = zy; nl.zz[s] = zz; nl.flag[s] = fl;
-      if (bonds) {
+      if (kBonds) {
         // Rest length and twist are the same from both sides; shear and bending flip.
-        const bool has = from >= 0;
         nl.bl[s] = has ? old.bl[from] : Real(0);
         nl.btw[s] = has ? old.btw[from] : Real(0);
         nl.bsx[s] = has ? sign * old.bsx[from] : Real(0);
@@ -118,6 +157,15 @@ void carry_history(NeighborView nl, NeighborView old, const Index* perm) {
       }
     }
   }
+}
+
+}  // namespace
+
+void carry_history(NeighborView nl, HistoryView old, const Index* perm) {
+  if (nl.bl != nullptr && old.bl != nullptr)
+    carry<true>(nl, old, perm);
+  else
+    carry<false>(nl, old, perm);
 }
 
 }  // namespace drydem

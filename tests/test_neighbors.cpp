@@ -297,6 +297,30 @@ TEST_P(ContactHistory, SpringsUnchangedAcrossAForcedRebuildAndReorder) {
   EXPECT_EQ(mismatches, 0);
 }
 
+// A rebuild carries the history in a pack of the slots that hold some (HistoryPack): as many
+// entries as the list had slots with a spring or a flag, a fraction of its slots, and nothing
+// lost (the test above: every spring is there after the rebuild).
+TEST_P(ContactHistory, TheRebuildPacksOnlyTheSlotsThatHoldHistory) {
+  Config c = peer_cut(GetParam());
+  Engine e(c, make_scene(c));
+  for (int i = 0; i < 100; ++i) e.step();
+  auto& nl = e.neighbors();
+  nl.count.pull(); nl.zx.pull(); nl.zy.pull(); nl.zz.pull(); nl.flag.pull();
+  const Index n = e.size(), m = nl.max_nb();
+  Index held = 0, listed = 0;
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < nl.count[i] && k < m; ++k) {
+      const Index s = nb_slot(i, k, n, m);
+      held += nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0 || nl.flag[s] != 0;
+      ++listed;
+    }
+  e.rebuild();
+  EXPECT_EQ(e.history().entries(), held);
+  ASSERT_GT(held, n / 2);            // the packing is in contact
+  EXPECT_LT(held, listed);           // and its list holds pairs within a skin that do not touch
+  EXPECT_LT(2 * held, Index(n) * m); // most slots carry nothing
+}
+
 TEST_P(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
   // Same as above, but the particles are first displaced so that many change cell: the
   // reorder then permutes the store, and each spring must follow its pair.
@@ -336,7 +360,7 @@ TEST_P(ContactHistory, ListsAreCutBackToTheDensestParticleWithTheSameRun) {
   Config small = big;
   small.neighbor.max_neighbors = 2;   // grows on overflow at the first build
   Engine a(big, make_scene(big)), b(small, make_scene(small));
-  const std::size_t bytes0 = a.device_bytes();
+  const std::size_t bytes0 = a.device_bytes(), pack0 = a.history().bytes();
   for (int i = 0; i < 100; ++i) { a.step(); b.step(); }
   a.rebuild(); b.rebuild();
   a.rebuild(); b.rebuild();
@@ -349,8 +373,11 @@ TEST_P(ContactHistory, ListsAreCutBackToTheDensestParticleWithTheSameRun) {
   EXPECT_GE(a.max_neighbors(), want);
   EXPECT_LE(a.max_neighbors(), want + want / 2);
   EXPECT_EQ(b.max_neighbors(), a.max_neighbors());
-  // Two lists of 29-byte slots (index 4, spring 24, flags 1) went from 64 to need + need/8 + 2.
-  EXPECT_EQ(bytes0 - a.device_bytes(), 2 * std::size_t(64 - a.max_neighbors()) * (sizeof(Index) + 3 * sizeof(Real) + 1) * a.size());
+  // The list's 29-byte slots (index 4, spring 24, flags 1) went from 64 to need + need/8 + 2;
+  // the packed history (HistoryPack) grew from none to the contacts the rebuilds carried.
+  EXPECT_GT(a.history().bytes(), pack0);
+  EXPECT_EQ(bytes0 - a.device_bytes() + (a.history().bytes() - pack0),
+            std::size_t(64 - a.max_neighbors()) * (sizeof(Index) + 3 * sizeof(Real) + 1) * a.size());
   EXPECT_EQ(springs(a), springs(b));
   const Snapshot qa = a.snapshot(), qb = b.snapshot();
   EXPECT_EQ(qa.fx, qb.fx);

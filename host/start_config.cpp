@@ -107,7 +107,7 @@ OrientationFit fit_orientations(const Eigen::Matrix3d& target, int n, std::mt199
                                 long long max_iterations) {
   OrientationFit f;
   if (n <= 0) return f;
-  std::normal_distribution<double> g;
+  PolarNormal g;   // std::normal_distribution's values, faster
   std::uniform_int_distribution<int> pick(0, n - 1);
   f.p.resize(n);
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();

@@ -3,6 +3,7 @@
 // placed first without overlap, spheres filling the space left.
 #pragma once
 #include <Eigen/Dense>
+#include <cmath>
 #include <random>
 #include <string>
 #include <vector>
@@ -20,6 +21,40 @@ struct OrientationFit {
   Eigen::Matrix3d achieved = Eigen::Matrix3d::Zero();
   double error = 0;                 // Frobenius norm of achieved - target
   long long iterations = 0;
+};
+
+// std::normal_distribution<double>(0, 1) as libstdc++ draws it from a 64-bit engine, value
+// for value: Marsaglia's polar method over generate_canonical, which for a 64-bit engine is one
+// draw over 2^64. The library's generate_canonical takes a long-double logarithm at every draw
+// to find how many draws it needs (one); that was 3 of the 5 s a demo's orientation fit took.
+// test_start_config.cpp holds the two equal.
+class PolarNormal {
+ public:
+  double operator()(std::mt19937_64& rng) {
+    if (has_saved_) {
+      has_saved_ = false;
+      return saved_ * 1.0 + 0.0;   // the library's scaling by stddev and mean, kept for -0.0
+    }
+    double x, y, r2;
+    do {
+      x = 2.0 * canonical(rng) - 1.0;
+      y = 2.0 * canonical(rng) - 1.0;
+      r2 = x * x + y * y;
+    } while (r2 > 1.0 || r2 == 0.0);
+    const double mult = std::sqrt(-2 * std::log(r2) / r2);
+    saved_ = x * mult;
+    has_saved_ = true;
+    return y * mult * 1.0 + 0.0;
+  }
+
+ private:
+  static double canonical(std::mt19937_64& rng) {
+    static_assert(std::mt19937_64::min() == 0 && std::mt19937_64::max() == ~0ULL, "a 64-bit engine");
+    const double v = double(rng()) / 18446744073709551616.0;   // / 2^64, exact
+    return v >= 1.0 ? std::nextafter(1.0, 0.0) : v;
+  }
+  double saved_ = 0;
+  bool has_saved_ = false;
 };
 
 // A (1+1) evolution strategy on n unit vectors: mutate one vector at a time, keep the

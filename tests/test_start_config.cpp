@@ -1,6 +1,7 @@
 // Start configuration: orientation tensors from the evolutionary fit, overlap-free
 // placement and the filling fractions of the paper's composition grid.
 #include <gtest/gtest.h>
+#include <cstring>
 #include <sys/wait.h>
 #include <cstdio>
 #include <filesystem>
@@ -36,6 +37,35 @@ void expect_error(const Eigen::Matrix3d& A, const std::string& words) {
 }
 
 }  // namespace
+
+// PolarNormal draws what std::normal_distribution draws from the same engine, to the bit
+// (interleaved with other draws of the engine, as the fit interleaves its picks), and its
+// values are standard normal: mean 0, variance 1 and P(|x| < 1) = 0.6827 within 4 standard
+// errors of 1e6 draws.
+TEST(OrientationFit, PolarNormalDrawsTheStandardLibrarysValues) {
+  std::mt19937_64 a(7), b(7);
+  std::normal_distribution<double> ref;
+  PolarNormal fast;
+  std::uniform_int_distribution<int> pick(0, 9);
+  const int n = 1000000;
+  int differ = 0, inside = 0;
+  double sum = 0, sum2 = 0;
+  for (int k = 0; k < n; ++k) {
+    const double x = ref(a), y = fast(b);
+    differ += std::memcmp(&x, &y, sizeof x) != 0;
+    if (k % 3 == 0) EXPECT_EQ(pick(a), pick(b));
+    sum += y;
+    sum2 += y * y;
+    inside += std::abs(y) < 1;
+  }
+  EXPECT_EQ(differ, 0);
+  EXPECT_EQ(a(), b());   // the engines drew the same numbers
+  const double mean = sum / n, var = sum2 / n - mean * mean;
+  EXPECT_NEAR(mean, 0, 4 / std::sqrt(double(n)));
+  EXPECT_NEAR(var, 1, 4 * std::sqrt(2.0 / n));
+  const double p = 0.682689492137;
+  EXPECT_NEAR(double(inside) / n, p, 4 * std::sqrt(p * (1 - p) / n));
+}
 
 TEST(OrientationFit, RefusesTensorsThatAreNotOrientationTensors) {
   Eigen::Matrix3d A = Eigen::Matrix3d::Identity() / 3;

@@ -146,6 +146,12 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   check_bodies_fit(sc);
   ztop = std::max(ztop, bodies_top(sc));
   mmin_ = sphere_mass(cfg_.material.density, rmin_);
+  if (rmin_ == rmax_) {   // one radius: the bridge's constants of its pairs, once
+    const Real R = Real(rmin_);
+    cp_.bridge_r1 = R;
+    cp_.bridge_kR1 = cp_.kappa * std::sqrt(R * R);
+    cp_.bridge_lambda1 = bridge_lambda(R, R, cp_.bridge_volume);
+  }
   check_derived(sc);
   extra_cut_ = neighbor_extra_cutoff(cfg_, rmax_);
   front_start_ = cfg_.drying.front_start >= 0 ? cfg_.drying.front_start : ztop;

@@ -20,11 +20,16 @@ inline Real bridge_lambda(Real Ri, Real Rj, Real Vb) {
 }
 
 // Signed normal force on i along n (negative: attraction).
+// The same with the pair's prefactor kR = kappa sqrt(R_i R_j) and decay length lambda given.
+inline Real bridge_force_of(Real kR, Real lambda, Real delta, Real d_rupt) {
+  if (delta > d_rupt) return Real(0);
+  if (delta < Real(0)) return -kR;
+  return -kR * std::exp(-delta / lambda);
+}
+
 inline Real bridge_force(Real kappa, Real Ri, Real Rj, Real delta, Real Vb, Real d_rupt) {
   if (delta > d_rupt) return Real(0);
-  const Real kR = kappa * std::sqrt(Ri * Rj);
-  if (delta < Real(0)) return -kR;
-  return -kR * std::exp(-delta / bridge_lambda(Ri, Rj, Vb));
+  return bridge_force_of(kappa * std::sqrt(Ri * Rj), bridge_lambda(Ri, Rj, Vb), delta, d_rupt);
 }
 
 }  // namespace drydem

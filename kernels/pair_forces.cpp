@@ -220,7 +220,10 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
       nl.flag[slot] = fl;
       active = (fl & kFlagBridge) != 0;
     }
-    if (active) fn_total += bridge_force(c.kappa, a.R, Rj, delta, c.bridge_volume, c.d_rupt);
+    if (active)
+      fn_total += a.R == c.bridge_r1 && Rj == c.bridge_r1
+                      ? bridge_force_of(c.bridge_kR1, c.bridge_lambda1, delta, c.d_rupt)
+                      : bridge_force(c.kappa, a.R, Rj, delta, c.bridge_volume, c.d_rupt);
   }
   out.f += fn_total * nrm;
   if (kBinder) binder_term(out, p, nl, slot, j, a, dist, nrm, h, c, s);

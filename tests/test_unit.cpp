@@ -190,6 +190,18 @@ TEST(LiquidBridge, RichefeuLawAgainstSeparation) {
   EXPECT_EQ(bridge_force(Real(kappa), Real(Ri), Real(Rj), Real(drupt * 1.001), Real(Vb), Real(drupt)), 0);
 }
 
+// A one-radius scene's pairs take the prefactor and decay length the engine computed once
+// (ContactParams::bridge_kR1, bridge_lambda1): the force is the law's to the bit, at contact,
+// across the range and beyond the rupture distance.
+TEST(LiquidBridge, OneRadiusConstantsGiveTheLawsForceToTheBit) {
+  const Real R = Real(0.25e-6), Vb = Real(1e-20), kappa = Real(2 * M_PI * 0.072), drupt = Real(std::cbrt(1e-20));
+  const Real kR = kappa * std::sqrt(R * R), lambda = bridge_lambda(R, R, Vb);
+  for (double f : {-0.3, 0.0, 1e-6, 0.1, 0.37, 0.5, 0.9, 1.0, 1.001, 2.0}) {
+    const Real d = Real(f) * drupt;
+    EXPECT_EQ(bridge_force_of(kR, lambda, d, drupt), bridge_force(kappa, R, R, d, Vb, drupt)) << f;
+  }
+}
+
 TEST(Drag, ExactKickKeepsTerminalVelocityAndDecaysExponentially) {
   const Real gamma = Real(1.0 / 5.5e-8), a = -9.81;
   // Terminal velocity a / gamma is a fixed point for any step, even 100 relaxation times.

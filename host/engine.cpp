@@ -116,6 +116,7 @@ HistoryView HistoryPack::view() const {
   v.n = n_;
   v.half = half_;
   v.start = start_.device(); v.nbr = nbr_.device();
+  v.inv = cnt_.device();   // the counts are scanned into start before the carry needs it
   v.zx = zx_.device(); v.zy = zy_.device(); v.zz = zz_.device();
   v.flag = flag_.device();
   if (bonds_) {

@@ -96,6 +96,7 @@ struct HistoryView {
   std::uint8_t* flag;
   Real *bl = nullptr, *bsx = nullptr, *bsy = nullptr, *bsz = nullptr;   // binder bonds, as in
   Real *bpx = nullptr, *bpy = nullptr, *bpz = nullptr, *btw = nullptr;  // NeighborView
+  Index* inv = nullptr;  // scratch, n entries: carry_history's old -> new index
 };
 // history_count: per particle the slots of nl that carry history, into cnt (nl.n entries);
 // returns their total. history_pack: those slots into pk, whose start is the exclusive scan
@@ -103,9 +104,11 @@ struct HistoryView {
 Index history_count(NeighborView nl, Index* cnt);
 void history_pack(NeighborView nl, HistoryView pk);
 // Carries tangential springs and bridge flags from the old list's packed history (old
-// particle indices) into the new list by matching neighbour identities; perm maps new -> old
-// index. A pair a half list stored under its other particle is found there, its spring
-// negated. Binder bonds travel with them where both hold them (nl.bl, old.bl non-null).
+// particle indices) into the new list; perm maps new -> old index. The new slots start empty
+// and each packed entry goes to its pair's slot, found among the new list's neighbours of the
+// particle that holds it there (a half list: the smaller new index, the spring negated where
+// that is the other particle); a pair no longer listed loses its history. Binder bonds travel
+// with them where both hold them (nl.bl, old.bl non-null).
 void carry_history(NeighborView nl, HistoryView old, const Index* perm);
 
 // True where pair_forces has the half-list traversal (the host backend).

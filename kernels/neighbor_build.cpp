@@ -125,35 +125,53 @@ namespace {
 template <bool kBonds>
 void carry(NeighborView nl, HistoryView old, const Index* perm) {
   const Index n = nl.n;
-  DRYDEM_FOR(firstprivate(nl, old, perm))
+  Index* inv = old.inv;
+  // The new list's slots start empty, and each old particle's new index.
+  DRYDEM_FOR(firstprivate(nl, perm, inv))
   for (Index i = 0; i < n; ++i) {
-    const Index oi = perm[i];
+    inv[perm[i]] = i;
     const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
     for (Index k = 0; k < cnt; ++k) {
       const Index s = nb_slot(i, k, n, nl.max_nb);
-      const Index oj = perm[nl.nbr[s]];
-      // A full list holds the pair under both particles; a half list under the smaller old
-      // index only (neighbor_build), and there the history is the one seen from j.
-      const bool mine = !old.half || oi < oj;
-      const Index a = mine ? oi : oj, b = mine ? oj : oi;
+      nl.zx[s] = 0; nl.zy[s] = 0; nl.zz[s] = 0; nl.flag[s] = 0;
+      if (kBonds) {
+        nl.bl[s] = 0; nl.btw[s] = 0;
+        nl.bsx[s] = 0; nl.bsy[s] = 0; nl.bsz[s] = 0;
+        nl.bpx[s] = 0; nl.bpy[s] = 0; nl.bpz[s] = 0;
+      }
+    }
+  }
+  // Each packed entry to its pair's slot in the new list, where the pair is still listed: a
+  // full list holds it under both particles (each its own entry), a half list under the
+  // smaller new index, the history negated where that is the other particle. The entries are
+  // a few a particle, so this reads far less than a search from every new slot would; no two
+  // entries share a slot.
+  DRYDEM_FOR(firstprivate(nl, old, inv))
+  for (Index oa = 0; oa < old.n; ++oa) {
+    const Index na = inv[oa];
+    for (Index e = old.start[oa], e1 = old.start[oa + 1]; e < e1; ++e) {
+      const Index nb = inv[old.nbr[e]];
+      const bool mine = !old.half || na < nb;
+      const Index owner = mine ? na : nb, other = mine ? nb : na;
       const Real sign = mine ? Real(1) : Real(-1);
-      Index from = -1;   // a particle's entries are few: all are read, without a branch on each
-      for (Index e = old.start[a], e1 = old.start[a + 1]; e < e1; ++e) from = old.nbr[e] == b ? e : from;
-      const bool has = from >= 0;
-      const Real zx = has ? sign * old.zx[from] : Real(0), zy = has ? sign * old.zy[from] : Real(0),
-                 zz = has ? sign * old.zz[from] : Real(0);
-      const std::uint8_t fl = has ? old.flag[from] : std::uint8_t(0);
-      nl.zx[s] = zx; nl.zy[s] = zy; nl.zz[s] = zz; nl.flag[s] = fl;
+      const Index cnt = nl.count[owner] < nl.max_nb ? nl.count[owner] : nl.max_nb;
+      Index s = -1;
+      for (Index k = 0; k < cnt; ++k) {
+        const Index t = nb_slot(owner, k, n, nl.max_nb);
+        if (nl.nbr[t] == other) {
+          s = t;
+          break;
+        }
+      }
+      if (s < 0) continue;   // no longer listed: its history ends
+      nl.zx[s] = sign * old.zx[e]; nl.zy[s] = sign * old.zy[e]; nl.zz[s] = sign * old.zz[e];
+      nl.flag[s] = old.flag[e];
       if (kBonds) {
         // Rest length and twist are the same from both sides; shear and bending flip.
-        nl.bl[s] = has ? old.bl[from] : Real(0);
-        nl.btw[s] = has ? old.btw[from] : Real(0);
-        nl.bsx[s] = has ? sign * old.bsx[from] : Real(0);
-        nl.bsy[s] = has ? sign * old.bsy[from] : Real(0);
-        nl.bsz[s] = has ? sign * old.bsz[from] : Real(0);
-        nl.bpx[s] = has ? sign * old.bpx[from] : Real(0);
-        nl.bpy[s] = has ? sign * old.bpy[from] : Real(0);
-        nl.bpz[s] = has ? sign * old.bpz[from] : Real(0);
+        nl.bl[s] = old.bl[e];
+        nl.btw[s] = old.btw[e];
+        nl.bsx[s] = sign * old.bsx[e]; nl.bsy[s] = sign * old.bsy[e]; nl.bsz[s] = sign * old.bsz[e];
+        nl.bpx[s] = sign * old.bpx[e]; nl.bpy[s] = sign * old.bpy[e]; nl.bpz[s] = sign * old.bpz[e];
       }
     }
   }

@@ -36,6 +36,12 @@ DRYDEM_INLINE Index nb_slot(Index i, Index k, Index n, Index max_nb) {
   return kOffload ? k * n + i : i * max_nb + k;
 }
 
+// The neighbours listed in particle i's slots: its count, which a build that overflowed
+// leaves above max_nb.
+DRYDEM_INLINE Index listed(const NeighborView& nl, Index i) {
+  return nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+}
+
 // NeighborView::flag bits.
 constexpr std::uint8_t kFlagBridge = 1;       // bridge formed (bridges that need a prior contact)
 constexpr std::uint8_t kFlagBond = 2;         // binder bond intact

@@ -83,7 +83,7 @@ Index history_count(NeighborView nl, Index* cnt) {
   Index total = 0;
   DRYDEM_FOR_REDUCE((reduction(+ : total)), (total), firstprivate(nl, cnt))
   for (Index i = 0; i < n; ++i) {
-    const Index c = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+    const Index c = listed(nl, i);
     Index m = 0;
     for (Index k = 0; k < c; ++k) m += carries_history(nl, nb_slot(i, k, n, nl.max_nb));
     cnt[i] = m;
@@ -97,7 +97,7 @@ void history_pack(NeighborView nl, HistoryView pk) {
   const bool bonds = nl.bl != nullptr && pk.bl != nullptr;
   DRYDEM_FOR(firstprivate(nl, pk, bonds))
   for (Index i = 0; i < n; ++i) {
-    const Index c = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+    const Index c = listed(nl, i);
     // Every slot is written to the next entry, which advances only past one that holds
     // history: a slot without is overwritten by the next that has some, and once the
     // particle's entries are full the rest hold none.
@@ -130,7 +130,7 @@ void carry(NeighborView nl, HistoryView old, const Index* perm) {
   DRYDEM_FOR(firstprivate(nl, perm, inv))
   for (Index i = 0; i < n; ++i) {
     inv[perm[i]] = i;
-    const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+    const Index cnt = listed(nl, i);
     for (Index k = 0; k < cnt; ++k) {
       const Index s = nb_slot(i, k, n, nl.max_nb);
       nl.zx[s] = 0; nl.zy[s] = 0; nl.zz[s] = 0; nl.flag[s] = 0;
@@ -154,7 +154,7 @@ void carry(NeighborView nl, HistoryView old, const Index* perm) {
       const bool mine = !old.half || na < nb;
       const Index owner = mine ? na : nb, other = mine ? nb : na;
       const Real sign = mine ? Real(1) : Real(-1);
-      const Index cnt = nl.count[owner] < nl.max_nb ? nl.count[owner] : nl.max_nb;
+      const Index cnt = listed(nl, owner);
       Index s = -1;
       for (Index k = 0; k < cnt; ++k) {
         const Index t = nb_slot(owner, k, n, nl.max_nb);

@@ -294,7 +294,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
                                   Index& broken) {
   const Index n = p.n;
   const Particle a = load(p, i, s.front_z);
-  const Index cnt = nl.count[i] < nl.max_nb ? nl.count[i] : nl.max_nb;
+  const Index cnt = listed(nl, i);
   for (Index k = 0; k < cnt; ++k) {
     const Index slot = nb_slot(i, k, n, nl.max_nb);
     const Index j = nl.nbr[slot];

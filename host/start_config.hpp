@@ -26,8 +26,8 @@ struct OrientationFit {
 // std::normal_distribution<double>(0, 1) as libstdc++ draws it from a 64-bit engine, value
 // for value: Marsaglia's polar method over generate_canonical, which for a 64-bit engine is one
 // draw over 2^64. The library's generate_canonical takes a long-double logarithm at every draw
-// to find how many draws it needs (one); that was 3 of the 5 s a demo's orientation fit took.
-// test_start_config.cpp holds the two equal.
+// to find how many draws it needs (one): the demo's start configuration took 5.0 s with it,
+// 0.9 s without. test_start_config.cpp holds the two equal.
 class PolarNormal {
  public:
   double operator()(std::mt19937_64& rng) {

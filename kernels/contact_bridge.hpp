@@ -10,6 +10,7 @@
 #pragma once
 #include <cmath>
 #include "drydem/types.hpp"
+#include "exp_nonpositive.hpp"
 
 namespace drydem {
 
@@ -24,7 +25,7 @@ inline Real bridge_lambda(Real Ri, Real Rj, Real Vb) {
 inline Real bridge_force_of(Real kR, Real lambda, Real delta, Real d_rupt) {
   if (delta > d_rupt) return Real(0);
   if (delta < Real(0)) return -kR;
-  return -kR * std::exp(-delta / lambda);
+  return -kR * exp_nonpositive(-delta / lambda);   // inline: no call in the pair loop
 }
 
 inline Real bridge_force(Real kappa, Real Ri, Real Rj, Real delta, Real Vb, Real d_rupt) {

@@ -9,6 +9,7 @@
 #include <cmath>
 #include "drydem/constants.hpp"
 #include "drydem/types.hpp"
+#include "exp_nonpositive.hpp"
 
 namespace drydem {
 
@@ -24,8 +25,9 @@ inline Real fluid_viscosity(Real z, Real front_z, Real eta_dry, Real eta_wet) { 
 inline Real drag_kick(Real v, Real a, Real gamma, Real h) {
   if (gamma <= Real(0)) return v + h * a;
   // e^(-h/tau) and 1 - e^(-h/tau) each computed directly: no cancellation at small or large h.
-  const Real e = std::exp(-gamma * h);
-  const Real one_minus_e = -std::expm1(-gamma * h);
+  // Inline (exp_nonpositive.hpp): the kick loops stay vectors with drag.
+  const Real e = exp_nonpositive(-gamma * h);
+  const Real one_minus_e = -expm1_nonpositive(-gamma * h);
   return v * e + (a / gamma) * one_minus_e;
 }
 

@@ -40,9 +40,9 @@ DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s
     p.uz[i] = drag_kick(vz, az, gamma, h);
   }
   const Real iI = p.inv_inertia[i];
-  Vec3 w{p.wx[i] + h * p.tx[i] * iI, p.wy[i] + h * p.ty[i] * iI, p.wz[i] + h * p.tz[i] * iI};
-  if (rolling) w = rolling_stop(w, h * p.roll[i] * iI);
-  p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
+  Real wx = p.wx[i] + h * p.tx[i] * iI, wy = p.wy[i] + h * p.ty[i] * iI, wz = p.wz[i] + h * p.tz[i] * iI;
+  if (rolling) rolling_stop(wx, wy, wz, h * p.roll[i] * iI);
+  p.wx[i] = wx; p.wy[i] = wy; p.wz[i] = wz;
 }
 
 // The test the host repeats to name the particle (Engine::check_finite): position, force and
@@ -53,21 +53,25 @@ DRYDEM_INLINE bool state_finite(const ParticleView& p, Index i, Real a2, Real v2
          std::isfinite(w2);
 }
 
-// The loop bodies. Each pass runs its body in one of two loops: with drag (exp has no vector
-// form here) or without it, where the host runs the particles 4 to a vector (omp simd).
+// The loop bodies. Each pass runs its body in one of two loops, with drag and without it; on
+// the host both run the particles 4 to a vector (omp simd; drag's exponentials are inline).
 // Vectorized or not, a particle gets the same operations, contracted alike, so the same bits;
 // only the kinetic-energy sum adds in another order (as it does with another thread count).
+// Without an early return for constituents, as kick_one below: a float build's vectorizer
+// takes the max only where every particle gives it a value (a constituent gives 0).
 DRYDEM_INLINE void kick_drift_one(const ParticleView& p, Index i, const Box& box, const StepParams& s, bool grav,
                                   bool drag, bool roll, Real h, RealKey& disp2) {
-  if (p.body[i] >= 0) return;   // platelet constituents follow their body
-  half_kick(p, i, s, grav, drag, roll, h, true);
-  const Real dt = s.dt;
-  Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
-  if (box.periodic_x) x = wrap(x, box.lx);
-  if (box.periodic_y) y = wrap(y, box.ly);
-  p.x[i] = x; p.y[i] = y;
-  p.z[i] += dt * p.vz[i];
-  const RealKey d2 = max_key(displacement2(p, i, box));
+  const bool free = p.body[i] < 0;   // platelet constituents follow their body
+  if (free) {
+    half_kick(p, i, s, grav, drag, roll, h, true);
+    const Real dt = s.dt;
+    Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
+    if (box.periodic_x) x = wrap(x, box.lx);
+    if (box.periodic_y) y = wrap(y, box.ly);
+    p.x[i] = x; p.y[i] = y;
+    p.z[i] += dt * p.vz[i];
+  }
+  const RealKey d2 = free ? max_key(displacement2(p, i, box)) : RealKey(0);
   disp2 = d2 > disp2 ? d2 : disp2;
 }
 
@@ -99,7 +103,7 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   const bool grav = f.gravity, roll = f.rolling;
   RealKey disp2 = 0;
   if (f.drag) {
-    DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
+    DRYDEM_FOR_REDUCE_SIMD((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
     for (Index i = 0; i < n; ++i) kick_drift_one(p, i, box, s, grav, true, roll, h, disp2);
   } else {
     DRYDEM_FOR_REDUCE_SIMD((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
@@ -129,8 +133,8 @@ KickOut kick(Features f, ParticleView p, StepParams s) {
   Real ke = 0;
   Index bad = 0;
   if (f.drag) {
-    DRYDEM_FOR_REDUCE((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
-                      firstprivate(p, s))
+    DRYDEM_FOR_REDUCE_SIMD((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
+                           firstprivate(p, s))
     for (Index i = 0; i < n; ++i) kick_one(p, i, s, grav, true, roll, h, amax2, vmax2, ke, bad);
   } else {
     DRYDEM_FOR_REDUCE_SIMD((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),

@@ -1,5 +1,6 @@
 // Unit tier: each contact evaluator against its formula, in seconds.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -10,6 +11,7 @@
 #include "contact_rolling.hpp"
 #include "contact_viscous.hpp"
 #include "drag.hpp"
+#include "exp_nonpositive.hpp"
 #include "max_key.hpp"
 
 using namespace drydem;
@@ -200,6 +202,51 @@ TEST(LiquidBridge, OneRadiusConstantsGiveTheLawsForceToTheBit) {
     const Real d = Real(f) * drupt;
     EXPECT_EQ(bridge_force_of(kR, lambda, d, drupt), bridge_force(kappa, R, R, d, Vb, drupt)) << f;
   }
+}
+
+// The inline e^x and e^x - 1 (x <= 0), double against long-double expl and expm1l and float
+// against double std::exp and std::expm1, in units in the last place of the value nearest the
+// reference: under 1 ulp and 2 ulp (the header's bound) over the whole normal range, the
+// bridge's and drag's range [-2, 0], both sides of the switch at -ln(2)/2, and tiny arguments
+// down to the smallest normal; and the edges: e^0 = 1, 0 below the smallest normal result, NaN
+// through.
+template <class T, class Ref>
+void check_exp_nonpositive(T lowest_arg, int lowest_exponent) {
+  const auto ulps = [](T got, Ref want) {
+    const T w = T(want);
+    const T ulp = std::nextafter(std::fabs(w), T(INFINITY)) - std::fabs(w);
+    return double(std::fabs(Ref(got) - want) / Ref(ulp));
+  };
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<T> wide(lowest_arg, 0), law(-2, 0), edge(T(-0.36), T(-0.33));
+  double worst_exp = 0, worst_expm1 = 0;
+  const auto at = [&](T x) {
+    worst_exp = std::max(worst_exp, ulps(exp_nonpositive(x), std::exp(Ref(x))));
+    worst_expm1 = std::max(worst_expm1, ulps(expm1_nonpositive(x), std::expm1(Ref(x))));
+  };
+  for (int k = 0; k < 100000; ++k) {
+    at(wide(rng));
+    at(law(rng));
+    at(edge(rng));
+    at(-std::ldexp(T(1) + T(k % 9) / 9, -(k % (lowest_exponent + 1))));
+  }
+  EXPECT_LT(worst_exp, 1.0);
+  EXPECT_LT(worst_expm1, 2.0);
+  EXPECT_GT(worst_exp, 0.0);   // the reference is wider: a zero would mean it was not
+  EXPECT_EQ(exp_nonpositive(T(0)), T(1));
+  EXPECT_EQ(exp_nonpositive(-T(0)), T(1));
+  EXPECT_EQ(expm1_nonpositive(T(0)), T(0));
+  EXPECT_GE(exp_nonpositive(lowest_arg), std::numeric_limits<T>::min());   // just above the cut: normal
+  EXPECT_EQ(exp_nonpositive(lowest_arg - T(0.01)), T(0));
+  EXPECT_EQ(exp_nonpositive(-T(INFINITY)), T(0));
+  EXPECT_EQ(expm1_nonpositive(-T(INFINITY)), T(-1));
+  EXPECT_TRUE(std::isnan(exp_nonpositive(T(NAN))));
+  EXPECT_TRUE(std::isnan(expm1_nonpositive(T(NAN))));
+}
+
+TEST(Exp, NonpositiveArgumentsWithinOneAndTwoUlpOfAWiderReference) {
+  check_exp_nonpositive<double, long double>(-708.39, 1070);
+  check_exp_nonpositive<float, double>(-87.33f, 148);
 }
 
 TEST(Drag, ExactKickKeepsTerminalVelocityAndDecaysExponentially) {

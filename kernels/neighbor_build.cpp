@@ -17,6 +17,9 @@ inline bool offset_used(Index off, Index ncell) {
   return off == 0;
 }
 
+// A cell coordinate one past either end of a periodic dimension, wrapped: no division.
+inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= ncell ? c - ncell : c); }
+
 }  // namespace
 
 Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
@@ -38,10 +41,10 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
       if (z < 0 || z >= g.nz) continue;
       for (Index oy = -1; oy <= 1; ++oy) {
         if (!offset_used(oy, g.ny)) continue;
-        const Index y = (cy + oy + g.ny) % g.ny;
+        const Index y = wrap_cell(cy + oy, g.ny);
         for (Index ox = -1; ox <= 1; ++ox) {
           if (!offset_used(ox, g.nx)) continue;
-          const Index x = (cx + ox + g.nx) % g.nx;
+          const Index x = wrap_cell(cx + ox, g.nx);
           const Index c = cell_index(g, x, y, z);
           // A cell's particles are the contiguous indices [start, end); the half list keeps only
           // j > i, so it starts past i and skips a cell below i without reading it.
@@ -54,10 +57,13 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
             const Real dz = zi - p.z[j];
             const Real ztop = zi > p.z[j] ? zi : p.z[j];
             const Real rc = Ri + p.radius[j] + skin + (ztop + skin >= extra_above ? extra_cut : Real(0));
-            if (dx * dx + dy * dy + dz * dz < rc * rc) {
-              if (cnt < nl.max_nb) nl.nbr[nb_slot(i, cnt, n, nl.max_nb)] = j;
-              ++cnt;
-            }
+            // Every candidate is written to the next slot, which advances only past one in
+            // reach: no branch on a test that passes for about one candidate in four (the
+            // branch on a free slot is taken until an overflow, which the host answers by
+            // building again with more slots).
+            const Index accept = Index(dx * dx + dy * dy + dz * dz < rc * rc);
+            if (cnt < nl.max_nb) nl.nbr[nb_slot(i, cnt, n, nl.max_nb)] = j;
+            cnt += accept;
           }
         }
       }

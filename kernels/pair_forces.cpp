@@ -20,6 +20,7 @@
 #include "drydem/offload.hpp"
 #include "drydem/vec3.hpp"
 #include "kernels.hpp"
+#include "max_key.hpp"
 #include "periodic.hpp"
 
 namespace drydem {
@@ -147,9 +148,14 @@ DRYDEM_INLINE void binder_term(PairTerm& out, const ParticleView& p, const Neigh
 
 // The interaction of i with j through the history in `slot`. Every quantity flips sign
 // exactly under i <-> j, so evaluating (j, i) gives the exact negative force.
-template <bool kFriction, bool kRolling, bool kBridges, bool kBinder>
+// kVector: a CPU's vector loop runs the pair, four at a time (particle_pairs), so nothing
+// branches: every listed pair runs the same operations and what applies is selected. Else a
+// pair out of reach returns at once. Either way the contact terms are selected by whether the
+// pair touches, and a pair gets the same force to the bit.
+template <bool kFriction, bool kRolling, bool kBridges, bool kBinder, bool kVector>
 DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
-                          const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
+                                 const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
+  static_assert(!(kVector && kBinder), "a bond's term branches: the binder runs the scalar loop");
   PairTerm out;
   const Vec3 d{min_image(a.r.x - p.x[j], box.lx, box.periodic_x),
                min_image(a.r.y - p.y[j], box.ly, box.periodic_y), a.r.z - p.z[j]};
@@ -158,7 +164,7 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   const Real reach = kBinder ? sum + c.pair_reach : kBridges ? sum + c.d_rupt : sum;
   const Real d2 = norm2(d);
   // An intact bond acts at any distance (it breaks before it leaves the neighbour list).
-  if (d2 >= reach * reach && !(kBinder && (nl.flag[slot] & kFlagBond))) {
+  if (!kVector && d2 >= reach * reach && !(kBinder && (nl.flag[slot] & kFlagBond))) {
     // Out of range: a spring or bridge left from an earlier contact is deleted.
     if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
       nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;
@@ -178,52 +184,50 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   const bool apart = d2 > Real(0);
   const Vec3 nrm = apart ? inv * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
   const Real h = sum - dist;
-  Real fn_total = 0;
-  if (h > Real(0)) {
-    const Real Reff = a.R * Rj / sum;
-    const Real im = a.im + pair_inv_mass(p, j);
-    const Real vm = apart ? vd * inv : dot(a.v - vj, nrm);
-    const Real un = apart ? ud * inv : dot(a.u - uj, nrm);
-    const Real fn = damped_normal_force(c.E_eff, c.eta_contact, Reff, h, un, vm, s.dt, im);
-    fn_total = fn;
-    out.h = h;
-    out.rmin = a.R < Rj ? a.R : Rj;
-    if (kFriction) {
-      const ContactPoint q = contact_point(p, j, a, Rj, nrm, h, vj, vm);
-      Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
-      const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, h), fn, c.mu_coulomb, s.dt);
-      nl.zx[slot] = zeta.x; nl.zy[slot] = zeta.y; nl.zz[slot] = zeta.z;
-      out.f = ft;
-      // l_i x f_t and l_j x (-f_t), both along n x f_t.
-      const Vec3 nf = cross(nrm, ft);
-      out.ti = -q.ai * nf;
-      out.tj = -q.aj * nf;
-    }
-    if (kRolling) out.roll = rolling_limit(c.mu_roll, fn);
-  } else if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
-    nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;   // contact lost: spring deleted
+  // Out of contact the terms run on a zero overlap (no root of a negative) and give zero.
+  const bool touch = h > Real(0);
+  const Real hc = touch ? h : Real(0);
+  const Real Reff = a.R * Rj / sum;
+  const Real im = a.im + pair_inv_mass(p, j);
+  const Real vm = apart ? vd * inv : dot(a.v - vj, nrm);
+  const Real un = apart ? ud * inv : dot(a.u - uj, nrm);
+  const Real fn_c = damped_normal_force(c.E_eff, c.eta_contact, Reff, hc, un, vm, s.dt, im);
+  const Real fn = touch ? fn_c : Real(0);
+  Real fn_total = fn;
+  out.h = hc;
+  out.rmin = touch ? (a.R < Rj ? a.R : Rj) : Real(1);
+  if (kFriction) {
+    // A contact's spring turns and grows; one lost or out of reach is deleted.
+    const ContactPoint q = contact_point(p, j, a, Rj, nrm, hc, vj, vm);
+    Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
+    const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, hc), fn, c.mu_coulomb, s.dt);
+    nl.zx[slot] = touch ? zeta.x : Real(0);
+    nl.zy[slot] = touch ? zeta.y : Real(0);
+    nl.zz[slot] = touch ? zeta.z : Real(0);
+    // l_i x f_t and l_j x (-f_t), both along n x f_t.
+    const Vec3 nf = cross(nrm, ft);
+    const Vec3 zero{0, 0, 0};
+    out.f = touch ? ft : zero;
+    out.ti = touch ? -q.ai * nf : zero;
+    out.tj = touch ? -q.aj * nf : zero;
   }
-  // Beyond d_rupt a bridge that needs a contact is gone whatever the pair's dryness (without
-  // binder the early return above does this: there the reach is d_rupt).
-  if (kBinder && kBridges && -h > c.d_rupt && (nl.flag[slot] & kFlagBridge))
-    nl.flag[slot] = std::uint8_t(nl.flag[slot] & ~kFlagBridge);
+  if (kRolling) out.roll = rolling_limit(c.mu_roll, fn);
   // Both dried (MODEL.md), or with bridge.pairs = "one_dried" at least one: the dried layer
-  // then stays held to the wet paste below it, as the meniscus at the front holds it.
-  const bool j_dry = p.z[j] > s.front_z;
-  if (kBridges && (c.bridge_one_dried ? (a.dry || j_dry) : (a.dry && j_dry))) {
+  // then stays held to the wet paste below it, as the meniscus at the front holds it. Beyond
+  // d_rupt a bridge that needs a contact is gone whatever the pair's dryness.
+  if (kBridges) {
     const Real delta = -h;
-    bool active = true;
-    if (c.bridge_needs_contact) {
-      std::uint8_t fl = nl.flag[slot];
-      if (h > Real(0)) fl = std::uint8_t(fl | kFlagBridge);
-      if (delta > c.d_rupt) fl = std::uint8_t(fl & ~kFlagBridge);
-      nl.flag[slot] = fl;
-      active = (fl & kFlagBridge) != 0;
-    }
-    if (active)
-      fn_total += a.R == c.bridge_r1 && Rj == c.bridge_r1
-                      ? bridge_force_of(c.bridge_kR1, c.bridge_lambda1, delta, c.d_rupt)
-                      : bridge_force(c.kappa, a.R, Rj, delta, c.bridge_volume, c.d_rupt);
+    const bool j_dry = p.z[j] > s.front_z;
+    const bool pair_dry = c.bridge_one_dried ? (a.dry || j_dry) : (a.dry && j_dry);
+    const std::uint8_t fl = nl.flag[slot];
+    const std::uint8_t formed = c.bridge_needs_contact && pair_dry && touch ? std::uint8_t(fl | kFlagBridge) : fl;
+    const std::uint8_t fl_new = delta > c.d_rupt ? std::uint8_t(fl & ~kFlagBridge) : formed;
+    nl.flag[slot] = fl_new;
+    const bool active = pair_dry && (!c.bridge_needs_contact || (fl_new & kFlagBridge) != 0);
+    const Real fb = a.R == c.bridge_r1 && Rj == c.bridge_r1
+                        ? bridge_force_of(c.bridge_kR1, c.bridge_lambda1, delta, c.d_rupt)
+                        : bridge_force(c.kappa, a.R, Rj, delta, c.bridge_volume, c.d_rupt);
+    fn_total += active ? fb : Real(0);
   }
   out.f += fn_total * nrm;
   if (kBinder) binder_term(out, p, nl, slot, j, a, dist, nrm, h, c, s);
@@ -295,21 +299,71 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
   const Index n = p.n;
   const Particle a = load(p, i, s.front_z);
   const Index cnt = listed(nl, i);
-  for (Index k = 0; k < cnt; ++k) {
-    const Index slot = nb_slot(i, k, n, nl.max_nb);
-    const Index j = nl.nbr[slot];
-    const PairTerm t = pair_term<kFriction, kRolling, kBridges, kBinder>(p, nl, slot, i, j, a, box, c, s);
-    if (kBinder) {
-      bonds += React::kSides * t.bond;
-      broken += React::kSides * t.broke;
-      lmin = t.bond_L < lmin ? t.bond_L : lmin;
+  // clang 19 fails to vectorize friction without rolling (the loop transform gives up, with no
+  // reason given): that variant, the binder's and a device's run the scalar loop.
+  constexpr bool kVectorLoop = !kOffload && !kBinder && (kRolling || !kFriction);
+  if constexpr (kVectorLoop) {
+    // A CPU runs the pairs four to a vector (omp simd), in chunks whose reactions on j wait
+    // in the chunk's arrays: each j is written once by the scalar loop after the vector one,
+    // a scatter AVX2 does not have. The largest overlap ratio reduces as an integer key
+    // (max_key.hpp: clang reduces no floating-point max in a vector).
+    constexpr Index kChunk = 16;
+    Real fx = 0, fy = 0, fz = 0, tx = 0, ty = 0, tz = 0, ll = 0;
+    RealKey hkey = max_key(hmax);
+    Index touching = 0;
+    for (Index k0 = 0; k0 < cnt; k0 += kChunk) {
+      const Index m = cnt - k0 < kChunk ? cnt - k0 : kChunk;
+      Real rf[7][kChunk];
+      Index rj[kChunk];
+#pragma omp simd reduction(+ : fx, fy, fz, tx, ty, tz, ll, touching) reduction(max : hkey)
+#pragma clang loop interleave_count(1)   // one vector an iteration: a particle has a few pairs
+      for (Index q = 0; q < m; ++q) {
+        const Index slot = nb_slot(i, k0 + q, n, nl.max_nb);
+        const Index j = nl.nbr[slot];
+        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true>(p, nl, slot, i, j, a, box, c, s);
+        fx += t.f.x; fy += t.f.y; fz += t.f.z;
+        tx += t.ti.x; ty += t.ti.y; tz += t.ti.z;
+        ll += t.roll;
+        const RealKey key = max_key(t.h / t.rmin);
+        hkey = key > hkey ? key : hkey;
+        touching += t.h > Real(0) ? Index(1) : Index(0);
+        rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
+        rf[3][q] = t.tj.x; rf[4][q] = t.tj.y; rf[5][q] = t.tj.z;
+        rf[6][q] = t.roll;
+        rj[q] = j;
+      }
+      if (React::kSides == 2) {
+        for (Index q = 0; q < m; ++q) {
+          PairTerm t;
+          t.f = Vec3{rf[0][q], rf[1][q], rf[2][q]};
+          t.tj = Vec3{rf[3][q], rf[4][q], rf[5][q]};
+          t.roll = rf[6][q];
+          react(rj[q], t);
+        }
+      }
     }
-    if (React::kSkipZero && t.f.x == 0 && t.f.y == 0 && t.f.z == 0 && t.roll == 0 &&
-        !(kBinder && (t.ti.x != 0 || t.ti.y != 0 || t.ti.z != 0 || t.tj.x != 0 || t.tj.y != 0 || t.tj.z != 0)))
-      continue;
-    add_to_i(t, F, T, L, hmax);
-    react(j, t);
-    if (t.h > Real(0)) contacts += React::kSides;
+    F += Vec3{fx, fy, fz};
+    T += Vec3{tx, ty, tz};
+    L += ll;
+    hmax = from_max_key(hkey);
+    contacts += React::kSides * touching;
+  } else {
+    for (Index k = 0; k < cnt; ++k) {
+      const Index slot = nb_slot(i, k, n, nl.max_nb);
+      const Index j = nl.nbr[slot];
+      const PairTerm t = pair_term<kFriction, kRolling, kBridges, kBinder, false>(p, nl, slot, i, j, a, box, c, s);
+      if (kBinder) {
+        bonds += React::kSides * t.bond;
+        broken += React::kSides * t.broke;
+        lmin = t.bond_L < lmin ? t.bond_L : lmin;
+      }
+      if (React::kSkipZero && t.f.x == 0 && t.f.y == 0 && t.f.z == 0 && t.roll == 0 &&
+          !(kBinder && (t.ti.x != 0 || t.ti.y != 0 || t.ti.z != 0 || t.tj.x != 0 || t.tj.y != 0 || t.tj.z != 0)))
+        continue;
+      add_to_i(t, F, T, L, hmax);
+      react(j, t);
+      if (t.h > Real(0)) contacts += React::kSides;
+    }
   }
   if (kWall) add_to_i(wall_term<kFriction, kRolling>(p, i, a, c, s), F, T, L, hmax);
 }

@@ -224,9 +224,12 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     const std::uint8_t fl_new = delta > c.d_rupt ? std::uint8_t(fl & ~kFlagBridge) : formed;
     nl.flag[slot] = fl_new;
     const bool active = pair_dry && (!c.bridge_needs_contact || (fl_new & kFlagBridge) != 0);
-    const Real fb = a.R == c.bridge_r1 && Rj == c.bridge_r1
-                        ? bridge_force_of(c.bridge_kR1, c.bridge_lambda1, delta, c.d_rupt)
-                        : bridge_force(c.kappa, a.R, Rj, delta, c.bridge_volume, c.d_rupt);
+    // The pair's constants selected, then one law: a vector runs both sides of a select, and
+    // one exponential is half the cost of two (the same operations as bridge_force's).
+    const bool one_radius = a.R == c.bridge_r1 && Rj == c.bridge_r1;
+    const Real kR = one_radius ? c.bridge_kR1 : c.kappa * std::sqrt(a.R * Rj);
+    const Real lambda = one_radius ? c.bridge_lambda1 : bridge_lambda(a.R, Rj, c.bridge_volume);
+    const Real fb = bridge_force_of(kR, lambda, delta, c.d_rupt);
     fn_total += active ? fb : Real(0);
   }
   out.f += fn_total * nrm;

@@ -16,13 +16,15 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 #include "drydem/offload.hpp"
 #include "drydem/types.hpp"
 
 namespace drydem {
 namespace expdetail {
 
-// (e^r - 1 - r) / r^2 = sum_{n = 2}^{13} r^(n - 2) / n!, by Horner's rule.
+// (e^r - 1 - r) / r^2 = sum_{n = 2}^{N} r^(n - 2) / n!, by Horner's rule: N = 13 in double,
+// 7 in float.
 DRYDEM_INLINE double taylor_exp(double r) {
   double p = 1.0 / 6227020800.0;           // 1/13!
   p = std::fma(p, r, 1.0 / 479001600.0);   // 1/12!
@@ -39,39 +41,6 @@ DRYDEM_INLINE double taylor_exp(double r) {
   return p;
 }
 
-constexpr double kLog2e = 1.4426950408889634;
-constexpr double kLn2Hi = 6.93147180369123816490e-01;   // ln 2's leading 32 bits
-constexpr double kLn2Lo = 1.90821492927058770002e-10;   // ln 2 - kLn2Hi
-constexpr double kShift = 6755399441055744.0;            // 1.5 * 2^52: adding it rounds to an integer
-constexpr std::uint64_t kShiftBits = 0x4338000000000000;  // its bits (a constant: the device takes no address)
-constexpr double kMinNormalLog = -708.3964185322641;     // ln(2^-1022)
-constexpr double kHalfLn2 = 0.34657359027997264;
-
-}  // namespace expdetail
-
-DRYDEM_INLINE double exp_nonpositive(double x) {
-  using namespace expdetail;
-  const double t = std::fma(x, kLog2e, kShift);   // k in the low bits of t's significand
-  const double k = t - kShift;
-  double r = std::fma(-k, kLn2Hi, x);
-  r = std::fma(-k, kLn2Lo, r);
-  const double er = std::fma(std::fma(taylor_exp(r), r, 1.0), r, 1.0);
-  std::uint64_t tb;   // unsigned: a wrap, not an overflow, where x is below the cut
-  std::memcpy(&tb, &t, sizeof tb);
-  const std::uint64_t bits = (tb - kShiftBits + 1023) << 52;   // 2^k, k >= -1022 here
-  double scale;
-  std::memcpy(&scale, &bits, sizeof scale);
-  return x < kMinNormalLog ? 0.0 : er * scale;
-}
-
-DRYDEM_INLINE double expm1_nonpositive(double x) {
-  using namespace expdetail;
-  const double series = std::fma(taylor_exp(x) * x, x, x);
-  return x >= -kHalfLn2 ? series : exp_nonpositive(x) - 1.0;
-}
-
-// The same in float (a float build's kernels): the series to r^7, the cut at ln(2^-126).
-namespace expdetail {
 DRYDEM_INLINE float taylor_exp(float r) {
   float p = 1.0f / 5040.0f;
   p = std::fma(p, r, 1.0f / 720.0f);
@@ -81,33 +50,48 @@ DRYDEM_INLINE float taylor_exp(float r) {
   p = std::fma(p, r, 0.5f);
   return p;
 }
-constexpr float kLog2eF = 1.44269504f;
-constexpr float kLn2HiF = 0.693145751953125f;       // ln 2's leading 16 bits
-constexpr float kLn2LoF = 1.42860682030941723e-6f;  // ln 2 - kLn2HiF
-constexpr float kShiftF = 12582912.0f;              // 1.5 * 2^23
-constexpr std::uint32_t kShiftBitsF = 0x4b400000;
-constexpr float kMinNormalLogF = -87.3365447505531f;   // ln(2^-126)
+
+// One body for both precisions. The constants are local constexpr values, not static members
+// (the device takes no address of a host constant); a float constant is written as a float
+// literal, so its value is the literal's, not a double rounded to float.
+template <class T>
+DRYDEM_INLINE T exp_nonpositive(T x) {
+  constexpr bool kDouble = sizeof(T) == 8;
+  using Bits = std::conditional_t<kDouble, std::uint64_t, std::uint32_t>;   // unsigned: a wrap, not an overflow, below the cut
+  constexpr T kLog2e = kDouble ? T(1.4426950408889634) : T(1.44269504f);
+  // ln 2 in two parts (Cody and Waite): its leading 32 bits (16 in float) and the rest.
+  constexpr T kLn2Hi = kDouble ? T(6.93147180369123816490e-01) : T(0.693145751953125f);
+  constexpr T kLn2Lo = kDouble ? T(1.90821492927058770002e-10) : T(1.42860682030941723e-6f);
+  constexpr T kShift = kDouble ? T(6755399441055744.0) : T(12582912.0f);   // 1.5 * 2^52 (2^23): adding it rounds to an integer
+  constexpr Bits kShiftBits = kDouble ? Bits(0x4338000000000000ull) : Bits(0x4b400000u);   // its bits
+  constexpr Bits kBias = kDouble ? 1023 : 127;
+  constexpr int kMantissa = kDouble ? 52 : 23;
+  constexpr T kMinNormalLog = kDouble ? T(-708.3964185322641) : T(-87.3365447505531f);   // ln of the smallest normal
+  const T t = std::fma(x, kLog2e, kShift);   // k in the low bits of t's significand
+  const T k = t - kShift;
+  T r = std::fma(-k, kLn2Hi, x);
+  r = std::fma(-k, kLn2Lo, r);
+  const T er = std::fma(std::fma(taylor_exp(r), r, T(1)), r, T(1));
+  Bits tb;
+  std::memcpy(&tb, &t, sizeof tb);
+  const Bits bits = (tb - kShiftBits + kBias) << kMantissa;   // 2^k, k at or above the smallest normal's here
+  T scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return x < kMinNormalLog ? T(0) : er * scale;
+}
+
+template <class T>
+DRYDEM_INLINE T expm1_nonpositive(T x) {
+  constexpr T kHalfLn2 = T(0.34657359027997264);
+  const T series = std::fma(taylor_exp(x) * x, x, x);
+  return x >= -kHalfLn2 ? series : exp_nonpositive(x) - T(1);
+}
+
 }  // namespace expdetail
 
-DRYDEM_INLINE float exp_nonpositive(float x) {
-  using namespace expdetail;
-  const float t = std::fma(x, kLog2eF, kShiftF);
-  const float k = t - kShiftF;
-  float r = std::fma(-k, kLn2HiF, x);
-  r = std::fma(-k, kLn2LoF, r);
-  const float er = std::fma(std::fma(taylor_exp(r), r, 1.0f), r, 1.0f);
-  std::uint32_t tb;
-  std::memcpy(&tb, &t, sizeof tb);
-  const std::uint32_t bits = (tb - kShiftBitsF + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof scale);
-  return x < kMinNormalLogF ? 0.0f : er * scale;
-}
-
-DRYDEM_INLINE float expm1_nonpositive(float x) {
-  using namespace expdetail;
-  const float series = std::fma(taylor_exp(x) * x, x, x);
-  return x >= -float(kHalfLn2) ? series : exp_nonpositive(x) - 1.0f;
-}
+DRYDEM_INLINE double exp_nonpositive(double x) { return expdetail::exp_nonpositive(x); }
+DRYDEM_INLINE float exp_nonpositive(float x) { return expdetail::exp_nonpositive(x); }
+DRYDEM_INLINE double expm1_nonpositive(double x) { return expdetail::expm1_nonpositive(x); }
+DRYDEM_INLINE float expm1_nonpositive(float x) { return expdetail::expm1_nonpositive(x); }
 
 }  // namespace drydem

@@ -302,9 +302,10 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
   const Index n = p.n;
   const Particle a = load(p, i, s.front_z);
   const Index cnt = listed(nl, i);
-  // clang 19 fails to vectorize friction without rolling (the loop transform gives up, with no
-  // reason given): that variant, the binder's and a device's run the scalar loop.
-  constexpr bool kVectorLoop = !kOffload && !kBinder && (kRolling || !kFriction);
+  // clang 19 fails to vectorize friction without rolling, and every variant in float (the loop
+  // transform gives up, with no reason given; 8 float lanes would be more than a particle's
+  // pairs anyway): those variants, the binder's and a device's run the scalar loop.
+  constexpr bool kVectorLoop = !kOffload && !kBinder && (kRolling || !kFriction) && sizeof(Real) == 8;
   if constexpr (kVectorLoop) {
     // A CPU runs the pairs four to a vector (omp simd), in chunks whose reactions on j wait
     // in the chunk's arrays: each j is written once by the scalar loop after the vector one,

@@ -184,33 +184,39 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   const bool apart = d2 > Real(0);
   const Vec3 nrm = apart ? inv * d : Vec3{0, 0, i < j ? Real(1) : Real(-1)};
   const Real h = sum - dist;
-  // Out of contact the terms run on a zero overlap (no root of a negative) and give zero.
+  // A vector runs the contact terms for every pair, out of contact on a zero overlap (no root
+  // of a negative), and selects zero; the scalar loop (a device, the binder) skips them there.
   const bool touch = h > Real(0);
-  const Real hc = touch ? h : Real(0);
-  const Real Reff = a.R * Rj / sum;
-  const Real im = a.im + pair_inv_mass(p, j);
-  const Real vm = apart ? vd * inv : dot(a.v - vj, nrm);
-  const Real un = apart ? ud * inv : dot(a.u - uj, nrm);
-  const Real fn_c = damped_normal_force(c.E_eff, c.eta_contact, Reff, hc, un, vm, s.dt, im);
-  const Real fn = touch ? fn_c : Real(0);
-  Real fn_total = fn;
-  out.h = hc;
-  out.rmin = touch ? (a.R < Rj ? a.R : Rj) : Real(1);
-  if (kFriction) {
-    // A contact's spring turns and grows; one lost or out of reach is deleted.
-    const ContactPoint q = contact_point(p, j, a, Rj, nrm, hc, vj, vm);
-    Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
-    const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, hc), fn, c.mu_coulomb, s.dt);
-    nl.zx[slot] = touch ? zeta.x : Real(0);
-    nl.zy[slot] = touch ? zeta.y : Real(0);
-    nl.zz[slot] = touch ? zeta.z : Real(0);
-    // l_i x f_t and l_j x (-f_t), both along n x f_t.
-    const Vec3 nf = cross(nrm, ft);
-    const Vec3 zero{0, 0, 0};
-    out.f = touch ? ft : zero;
-    out.ti = touch ? -q.ai * nf : zero;
-    out.tj = touch ? -q.aj * nf : zero;
+  Real fn = 0;
+  if (kVector || touch) {
+    const Real hc = touch ? h : Real(0);
+    const Real Reff = a.R * Rj / sum;
+    const Real im = a.im + pair_inv_mass(p, j);
+    const Real vm = apart ? vd * inv : dot(a.v - vj, nrm);
+    const Real un = apart ? ud * inv : dot(a.u - uj, nrm);
+    const Real fn_c = damped_normal_force(c.E_eff, c.eta_contact, Reff, hc, un, vm, s.dt, im);
+    fn = touch ? fn_c : Real(0);
+    out.h = hc;
+    out.rmin = touch ? (a.R < Rj ? a.R : Rj) : Real(1);
+    if (kFriction) {
+      // A contact's spring turns and grows; one lost or out of reach is deleted.
+      const ContactPoint q = contact_point(p, j, a, Rj, nrm, hc, vj, vm);
+      Vec3 zeta{nl.zx[slot], nl.zy[slot], nl.zz[slot]};
+      const Vec3 ft = tangential_spring(zeta, nrm, q.vt, tangential_stiffness(c.G_eff, Reff, hc), fn, c.mu_coulomb, s.dt);
+      nl.zx[slot] = touch ? zeta.x : Real(0);
+      nl.zy[slot] = touch ? zeta.y : Real(0);
+      nl.zz[slot] = touch ? zeta.z : Real(0);
+      // l_i x f_t and l_j x (-f_t), both along n x f_t.
+      const Vec3 nf = cross(nrm, ft);
+      const Vec3 zero{0, 0, 0};
+      out.f = touch ? ft : zero;
+      out.ti = touch ? -q.ai * nf : zero;
+      out.tj = touch ? -q.aj * nf : zero;
+    }
+  } else if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
+    nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;   // contact lost: spring deleted
   }
+  Real fn_total = fn;
   if (kRolling) out.roll = rolling_limit(c.mu_roll, fn);
   // Both dried (MODEL.md), or with bridge.pairs = "one_dried" at least one: the dried layer
   // then stays held to the wet paste below it, as the meniscus at the front holds it. Beyond
@@ -226,11 +232,14 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     const bool active = pair_dry && (!c.bridge_needs_contact || (fl_new & kFlagBridge) != 0);
     // The pair's constants selected, then one law: a vector runs both sides of a select, and
     // one exponential is half the cost of two (the same operations as bridge_force's).
-    const bool one_radius = a.R == c.bridge_r1 && Rj == c.bridge_r1;
-    const Real kR = one_radius ? c.bridge_kR1 : c.kappa * std::sqrt(a.R * Rj);
-    const Real lambda = one_radius ? c.bridge_lambda1 : bridge_lambda(a.R, Rj, c.bridge_volume);
-    const Real fb = bridge_force_of(kR, lambda, delta, c.d_rupt);
-    fn_total += active ? fb : Real(0);
+    // The scalar loop evaluates the law only for an active bridge.
+    if (kVector || active) {
+      const bool one_radius = a.R == c.bridge_r1 && Rj == c.bridge_r1;
+      const Real kR = one_radius ? c.bridge_kR1 : c.kappa * std::sqrt(a.R * Rj);
+      const Real lambda = one_radius ? c.bridge_lambda1 : bridge_lambda(a.R, Rj, c.bridge_volume);
+      const Real fb = bridge_force_of(kR, lambda, delta, c.d_rupt);
+      fn_total += active ? fb : Real(0);
+    }
   }
   out.f += fn_total * nrm;
   if (kBinder) binder_term(out, p, nl, slot, j, a, dist, nrm, h, c, s);

@@ -150,7 +150,7 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   if (rmin_ == rmax_) {   // one radius: the bridge's constants of its pairs, once
     const Real R = Real(rmin_);
     cp_.bridge_r1 = R;
-    cp_.bridge_kR1 = cp_.kappa * std::sqrt(R * R);
+    cp_.bridge_kR1 = bridge_prefactor(cp_.kappa, R, R);
     cp_.bridge_lambda1 = bridge_lambda(R, R, cp_.bridge_volume);
   }
   check_derived(sc);

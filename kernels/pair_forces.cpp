@@ -150,8 +150,8 @@ DRYDEM_INLINE void binder_term(PairTerm& out, const ParticleView& p, const Neigh
 // exactly under i <-> j, so evaluating (j, i) gives the exact negative force.
 // kVector: a CPU's vector loop runs the pair, four at a time (particle_pairs), so nothing
 // branches: every listed pair runs the same operations and what applies is selected. Else a
-// pair out of reach returns at once. Either way the contact terms are selected by whether the
-// pair touches, and a pair gets the same force to the bit.
+// pair out of reach returns at once, and one out of contact skips the contact terms. Either
+// way a pair gets the same force to the bit.
 template <bool kFriction, bool kRolling, bool kBridges, bool kBinder, bool kVector>
 DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
                                  const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
@@ -230,12 +230,12 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     const std::uint8_t fl_new = delta > c.d_rupt ? std::uint8_t(fl & ~kFlagBridge) : formed;
     nl.flag[slot] = fl_new;
     const bool active = pair_dry && (!c.bridge_needs_contact || (fl_new & kFlagBridge) != 0);
-    // The pair's constants selected, then one law: a vector runs both sides of a select, and
-    // one exponential is half the cost of two (the same operations as bridge_force's).
-    // The scalar loop evaluates the law only for an active bridge.
+    // The pair's constants selected, then one law (bridge_force's): a vector runs both sides
+    // of a select, and one exponential is half the cost of two. The scalar loop evaluates the
+    // law only for an active bridge.
     if (kVector || active) {
       const bool one_radius = a.R == c.bridge_r1 && Rj == c.bridge_r1;
-      const Real kR = one_radius ? c.bridge_kR1 : c.kappa * std::sqrt(a.R * Rj);
+      const Real kR = one_radius ? c.bridge_kR1 : bridge_prefactor(c.kappa, a.R, Rj);
       const Real lambda = one_radius ? c.bridge_lambda1 : bridge_lambda(a.R, Rj, c.bridge_volume);
       const Real fb = bridge_force_of(kR, lambda, delta, c.d_rupt);
       fn_total += active ? fb : Real(0);

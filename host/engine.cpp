@@ -64,16 +64,24 @@ void NeighborList::allocate(Index n, Index max_nb) {
   const auto slots = static_cast<std::size_t>(n) * static_cast<std::size_t>(max_nb);
   nbr.assign(slots, 0);
   count.assign(static_cast<std::size_t>(n), 0);
+  row.assign(static_cast<std::size_t>(n), 0);
+  unpack_rows();
   zx.assign(slots, 0); zy.assign(slots, 0); zz.assign(slots, 0);
   flag.assign(slots, 0);
   for (auto* a : {&bl, &bsx, &bsy, &bsz, &bpx, &bpy, &bpz, &btw}) a->assign(bonds ? slots : 0, 0);
+}
+
+void NeighborList::unpack_rows() {
+  Index* r = row.host_for_overwrite();
+  for (Index i = 0; i < n_; ++i) r[i] = i * max_nb_;
+  row.push();
 }
 
 NeighborView NeighborList::view() const {
   NeighborView v;
   v.n = n_; v.max_nb = max_nb_;
   v.half = half;
-  v.nbr = nbr.device(); v.count = count.device();
+  v.nbr = nbr.device(); v.count = count.device(); v.row = row.device();
   v.zx = zx.device(); v.zy = zy.device(); v.zz = zz.device();
   v.flag = flag.device();
   if (bonds) {
@@ -668,11 +676,11 @@ Snapshot Engine::snapshot() {
   for (Index k = 0; k < n; ++k) { s.id[k] = store_.id[idx[k]]; s.body[k] = store_.body[idx[k]]; }
   if (feat_.binder) {
     // A full list holds each bond in both particles' slots, a half list in one of them.
-    nl_.nbr.pull(); nl_.count.pull(); nl_.flag.pull();
+    nl_.nbr.pull(); nl_.count.pull(); nl_.row.pull(); nl_.flag.pull();
     std::vector<std::int64_t> intact(n, 0), broken(n, 0);
     for (Index i = 0; i < n; ++i)
-      for (Index k = 0; k < std::min(nl_.count[i], nl_.max_nb()); ++k) {
-        const Index slot = nb_slot(i, k, n, nl_.max_nb()), j = nl_.nbr[slot];
+      for (Index k = 0; k < nl_.listed(i); ++k) {
+        const Index slot = nl_.slot(i, k), j = nl_.nbr[slot];
         const std::uint8_t fl = nl_.flag[slot];
         for (auto [bit, cnt] : {std::pair{kFlagBond, &intact}, std::pair{kFlagBondBroken, &broken}})
           if (fl & bit) {
@@ -744,20 +752,19 @@ void get_array(BlobReader& r, DeviceArray<T>& a, const char* what) {
   a.push();
 }
 // A neighbour list's per-slot array, written in the device's slot order (k * n + i) whichever
-// order this build keeps (nb_slot), so that a checkpoint does not depend on the backend.
-// each_slot calls f(index in the device's order, index in this build's) for every slot.
-template <class F>
-void each_slot(Index n, Index max_nb, F f) {
-  for (Index i = 0; i < n; ++i)
-    for (Index k = 0; k < max_nb; ++k) f(static_cast<std::size_t>(k) * n + i, nb_slot(i, k, n, max_nb));
-}
+// order this build keeps (nb_slot), so that a checkpoint does not depend on the backend. The
+// host writes its listed slots and zero for the rest of each row (its packed rows are not
+// max_nb apart), and reads a checkpoint into rows i * max_nb (NeighborList::unpack_rows), which
+// the pair pass reads as it does packed ones.
 template <class T>
-void put_slots(Blob& b, DeviceArray<T>& a, Index n, Index max_nb) {
+void put_slots(Blob& b, DeviceArray<T>& a, const NeighborList& nl) {
   if (kOffload) return put_array(b, a);
   a.pull();
-  std::vector<T> v(a.size());
+  const Index n = nl.n();
+  std::vector<T> v(a.size(), T{});
   const T* h = a.host();
-  each_slot(n, max_nb, [&](std::size_t dev, Index here) { v[dev] = h[here]; });
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < nl.listed(i); ++k) v[static_cast<std::size_t>(k) * n + i] = h[nl.slot(i, k)];
   b.put(v);
 }
 template <class T>
@@ -766,7 +773,8 @@ void get_slots(BlobReader& r, DeviceArray<T>& a, Index n, Index max_nb, const ch
   if (kOffload) return;
   const std::vector<T> v(a.host_vector().begin(), a.host_vector().end());   // as written: the device's order
   T* h = a.host_for_overwrite();
-  each_slot(n, max_nb, [&](std::size_t dev, Index here) { h[here] = v[dev]; });
+  for (Index i = 0; i < n; ++i)
+    for (Index k = 0; k < max_nb; ++k) h[static_cast<std::size_t>(i) * max_nb + k] = v[static_cast<std::size_t>(k) * n + i];
   a.push();
 }
 }  // namespace
@@ -779,12 +787,12 @@ void Engine::save(Blob& b) {
   put_array(b, store_.body);
   b.put(nl_.max_nb());
   b.put(nl_.half);
-  const Index n = store_.size(), m = nl_.max_nb();
-  put_slots(b, nl_.nbr, n, m); put_array(b, nl_.count);
-  put_slots(b, nl_.zx, n, m); put_slots(b, nl_.zy, n, m); put_slots(b, nl_.zz, n, m);
-  put_slots(b, nl_.flag, n, m);
+  if (!kOffload) { nl_.count.pull(); nl_.row.pull(); }
+  put_slots(b, nl_.nbr, nl_); put_array(b, nl_.count);
+  put_slots(b, nl_.zx, nl_); put_slots(b, nl_.zy, nl_); put_slots(b, nl_.zz, nl_);
+  put_slots(b, nl_.flag, nl_);
   if (nl_.bonds) {
-    for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw}) put_slots(b, *a, n, m);
+    for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw}) put_slots(b, *a, nl_);
     b.put(bonds_broken_);
   }
   if (feat_.bodies) {
@@ -813,6 +821,7 @@ void Engine::load(BlobReader& r) {
   get_slots(r, nl_.zx, n, max_nb, "the springs"); get_slots(r, nl_.zy, n, max_nb, "the springs");
   get_slots(r, nl_.zz, n, max_nb, "the springs");
   get_slots(r, nl_.flag, n, max_nb, "the contact flags");
+  nl_.unpack_rows();
   if (nl_.bonds) {
     for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw})
       get_slots(r, *a, n, max_nb, "the binder bonds");
@@ -831,7 +840,7 @@ void Engine::load(BlobReader& r) {
 
 std::size_t Engine::device_bytes() const {
   auto nlb = [](const NeighborList& l) {
-    return l.nbr.bytes() + l.count.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
+    return l.nbr.bytes() + l.count.bytes() + l.row.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
   };
   return store_.bytes() + nlb(nl_) + history_.bytes() + cells_.bytes();
 }

@@ -24,12 +24,16 @@ struct NonFiniteError : std::runtime_error {
 class NeighborList {
  public:
   void allocate(Index n, Index max_nb);
+  void unpack_rows();   // rows i * max_nb, as a checkpoint is read (engine.cpp, get_slots)
   bool half = false;
   bool bonds = false;    // binder bonds per slot (allocated only then)
   NeighborView view() const;
   Index n() const { return n_; }
   Index max_nb() const { return max_nb_; }
-  DeviceArray<Index> nbr, count;
+  // Where slot (i, k) lies in the host's arrays (nb_slot; a device's rows are not read here).
+  Index slot(Index i, Index k) const { return kOffload ? k * n_ + i : row[i] + k; }
+  Index listed(Index i) const { return count[i] < max_nb_ ? count[i] : max_nb_; }
+  DeviceArray<Index> nbr, count, row;
   DeviceArray<Real> zx, zy, zz;
   DeviceArray<std::uint8_t> flag;
   DeviceArray<Real> bl, bsx, bsy, bsz, bpx, bpy, bpz, btw;   // binder bonds (kernels.hpp)

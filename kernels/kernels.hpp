@@ -13,12 +13,13 @@
 
 namespace drydem {
 
-// Full Verlet list with contact history; slot (i, k) is at nb_slot(i, k, n, max_nb).
+// Full Verlet list with contact history; slot (i, k) is at nb_slot(nl, i, k).
 struct NeighborView {
   Index n = 0, max_nb = 0;
   bool half = false;     // host only: each pair once, at the smaller index
   Index* nbr;            // neighbour index per slot
   Index* count;          // neighbours of each particle (may exceed max_nb: overflow)
+  Index* row;            // host: the slot of each particle's first neighbour (nb_slot)
   Real *zx, *zy, *zz;    // tangential spring per slot, m
   std::uint8_t* flag;    // the kFlag bits below
   // Binder bond per slot (null without binder): rest length, shear displacement, bending
@@ -28,12 +29,15 @@ struct NeighborView {
 };
 
 // Where slot (i, k), particle i's k-th neighbour, lives. On a device, k * n + i: threads of
-// neighbouring particles read neighbouring addresses. On the host, i * max_nb + k: a thread
-// walks one particle's neighbours, which are then one run of memory (a few streams for the
-// prefetcher, not one a slot), and a list larger than the cache costs what a small one does.
-// A checkpoint stores the device order on both (host/engine.cpp, save).
-DRYDEM_INLINE Index nb_slot(Index i, Index k, Index n, Index max_nb) {
-  return kOffload ? k * n + i : i * max_nb + k;
+// neighbouring particles read neighbouring addresses. On the host, row[i] + k: a thread walks
+// one particle's neighbours, which are one run of memory, and the build packs the rows of the
+// particles it takes one after another (neighbor_build), so the pair pass streams the listed
+// slots alone, not the max_nb - count unused ones of each row as well (a few streams for the
+// prefetcher, none of them padded). A row holds at most max_nb slots; an allocated list's
+// rows are i * max_nb until its first build. A checkpoint stores the device order on both
+// (host/engine.cpp, save).
+DRYDEM_INLINE Index nb_slot(const NeighborView& nl, Index i, Index k) {
+  return kOffload ? k * nl.n + i : nl.row[i] + k;
 }
 
 // The neighbours listed in particle i's slots: its count, which a build that overflowed

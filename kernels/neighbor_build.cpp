@@ -1,5 +1,6 @@
 // neighbor_build: a full Verlet list from the cell-sorted store, and the carry of contact
 // history from the previous list by neighbour identity.
+#include <omp.h>
 #include <cmath>
 #include "drydem/offload.hpp"
 #include "drydem/vec3.hpp"
@@ -22,55 +23,90 @@ inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= 
 
 }  // namespace
 
+namespace {
+
+// Particle i's neighbours into the slots first, first + stride, ...: the cells around it
+// searched, every pair in reach listed (once, at the smaller index, in a half list). Returns
+// the count, which may exceed max_nb (only max_nb are written: the host builds again with
+// more slots).
+DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
+                              const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
+                              Index first, Index stride) {
+  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+  const BodyId bi = p.body[i];
+  p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
+  Index cx, cy, cz;
+  cell_coords(g, xi, yi, zi, cx, cy, cz);
+  Index cnt = 0;
+  for (Index oz = -1; oz <= 1; ++oz) {
+    const Index z = cz + oz;
+    if (z < 0 || z >= g.nz) continue;
+    for (Index oy = -1; oy <= 1; ++oy) {
+      if (!offset_used(oy, g.ny)) continue;
+      const Index y = wrap_cell(cy + oy, g.ny);
+      for (Index ox = -1; ox <= 1; ++ox) {
+        if (!offset_used(ox, g.nx)) continue;
+        const Index x = wrap_cell(cx + ox, g.nx);
+        const Index c = cell_index(g, x, y, z);
+        // A cell's particles are the contiguous indices [start, end); the half list keeps only
+        // j > i, so it starts past i and skips a cell below i without reading it.
+        const Index j0 = cell_start[c], j1 = cell_start[c + 1];
+        for (Index j = nl.half && j0 <= i ? i + 1 : j0; j < j1; ++j) {
+          if (j == i) continue;
+          if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
+          const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
+          const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
+          const Real dz = zi - p.z[j];
+          const Real ztop = zi > p.z[j] ? zi : p.z[j];
+          const Real rc = Ri + p.radius[j] + skin + (ztop + skin >= extra_above ? extra_cut : Real(0));
+          // Every candidate is written to the next slot, which advances only past one in
+          // reach: no branch on a test that passes for about one candidate in four (the
+          // branch on a free slot is taken until an overflow, which the host answers by
+          // building again with more slots).
+          const Index accept = Index(dx * dx + dy * dy + dz * dz < rc * rc);
+          if (cnt < nl.max_nb) nl.nbr[first + cnt * stride] = j;
+          cnt += accept;
+        }
+      }
+    }
+  }
+  return cnt;
+}
+
+}  // namespace
+
 Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
                      Real extra_above) {
   const Index n = p.n;
   const CellGrid g = cl.grid;
   const Index* cell_start = cl.start;
   Index maxc = 0;
+#if defined(DRYDEM_OFFLOAD)
   DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, g, box, cell_start, nl))
   for (Index i = 0; i < n; ++i) {
-    const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
-    const BodyId bi = p.body[i];
-    p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
-    Index cx, cy, cz;
-    cell_coords(g, xi, yi, zi, cx, cy, cz);
-    Index cnt = 0;
-    for (Index oz = -1; oz <= 1; ++oz) {
-      const Index z = cz + oz;
-      if (z < 0 || z >= g.nz) continue;
-      for (Index oy = -1; oy <= 1; ++oy) {
-        if (!offset_used(oy, g.ny)) continue;
-        const Index y = wrap_cell(cy + oy, g.ny);
-        for (Index ox = -1; ox <= 1; ++ox) {
-          if (!offset_used(ox, g.nx)) continue;
-          const Index x = wrap_cell(cx + ox, g.nx);
-          const Index c = cell_index(g, x, y, z);
-          // A cell's particles are the contiguous indices [start, end); the half list keeps only
-          // j > i, so it starts past i and skips a cell below i without reading it.
-          const Index j0 = cell_start[c], j1 = cell_start[c + 1];
-          for (Index j = nl.half && j0 <= i ? i + 1 : j0; j < j1; ++j) {
-            if (j == i) continue;
-            if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
-            const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
-            const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
-            const Real dz = zi - p.z[j];
-            const Real ztop = zi > p.z[j] ? zi : p.z[j];
-            const Real rc = Ri + p.radius[j] + skin + (ztop + skin >= extra_above ? extra_cut : Real(0));
-            // Every candidate is written to the next slot, which advances only past one in
-            // reach: no branch on a test that passes for about one candidate in four (the
-            // branch on a free slot is taken until an overflow, which the host answers by
-            // building again with more slots).
-            const Index accept = Index(dx * dx + dy * dy + dz * dz < rc * rc);
-            if (cnt < nl.max_nb) nl.nbr[nb_slot(i, cnt, n, nl.max_nb)] = j;
-            cnt += accept;
-          }
-        }
-      }
-    }
+    const Index cnt = build_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, i, n);
     nl.count[i] = cnt;
     maxc = cnt > maxc ? cnt : maxc;
   }
+#else
+  // The host packs the rows: each thread takes a run of particles and puts each one's row
+  // right after the last one's, from the first's i * max_nb (a run of m particles has m *
+  // max_nb slots, and a row takes at most max_nb). The pair pass then streams the listed
+  // slots only.
+#pragma omp parallel reduction(max : maxc)
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);
+    Index next = lo * nl.max_nb;
+    for (Index i = lo; i < hi; ++i) {
+      const Index cnt = build_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, next, 1);
+      nl.row[i] = next;
+      nl.count[i] = cnt;
+      next += cnt < nl.max_nb ? cnt : nl.max_nb;
+      maxc = cnt > maxc ? cnt : maxc;
+    }
+  }
+#endif
   return maxc;
 }
 
@@ -91,7 +127,7 @@ Index history_count(NeighborView nl, Index* cnt) {
   for (Index i = 0; i < n; ++i) {
     const Index c = listed(nl, i);
     Index m = 0;
-    for (Index k = 0; k < c; ++k) m += carries_history(nl, nb_slot(i, k, n, nl.max_nb));
+    for (Index k = 0; k < c; ++k) m += carries_history(nl, nb_slot(nl, i, k));
     cnt[i] = m;
     total += m;
   }
@@ -110,7 +146,7 @@ void history_pack(NeighborView nl, HistoryView pk) {
     Index e = pk.start[i];
     const Index end = pk.start[i + 1];
     for (Index k = 0; k < c && e < end; ++k) {
-      const Index s = nb_slot(i, k, n, nl.max_nb);
+      const Index s = nb_slot(nl, i, k);
       pk.nbr[e] = nl.nbr[s];
       pk.zx[e] = nl.zx[s]; pk.zy[e] = nl.zy[s]; pk.zz[e] = nl.zz[s];
       pk.flag[e] = nl.flag[s];
@@ -138,7 +174,7 @@ void carry(NeighborView nl, HistoryView old, const Index* perm) {
     inv[perm[i]] = i;
     const Index cnt = listed(nl, i);
     for (Index k = 0; k < cnt; ++k) {
-      const Index s = nb_slot(i, k, n, nl.max_nb);
+      const Index s = nb_slot(nl, i, k);
       nl.zx[s] = 0; nl.zy[s] = 0; nl.zz[s] = 0; nl.flag[s] = 0;
       if (kBonds) {
         nl.bl[s] = 0; nl.btw[s] = 0;
@@ -163,7 +199,7 @@ void carry(NeighborView nl, HistoryView old, const Index* perm) {
       const Index cnt = listed(nl, owner);
       Index s = -1;
       for (Index k = 0; k < cnt; ++k) {
-        const Index t = nb_slot(owner, k, n, nl.max_nb);
+        const Index t = nb_slot(nl, owner, k);
         if (nl.nbr[t] == other) {
           s = t;
           break;

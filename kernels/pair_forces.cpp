@@ -308,7 +308,6 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
                                   const ContactParams& c, const StepParams& s, const React& react, Vec3& F,
                                   Vec3& T, Real& L, Real& hmax, Real& lmin, Index& contacts, Index& bonds,
                                   Index& broken) {
-  const Index n = p.n;
   const Particle a = load(p, i, s.front_z);
   const Index cnt = listed(nl, i);
   // clang 19 fails to vectorize friction without rolling, and every variant in float (the loop
@@ -321,6 +320,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
     // a scatter AVX2 does not have. The largest overlap ratio reduces as an integer key
     // (max_key.hpp: clang reduces no floating-point max in a vector).
     constexpr Index kChunk = 16;
+    const Index row = nb_slot(nl, i, 0);   // a host's row: its slots are consecutive
     Real fx = 0, fy = 0, fz = 0, tx = 0, ty = 0, tz = 0, ll = 0;
     RealKey hkey = max_key(hmax);
     Index touching = 0;
@@ -331,7 +331,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
 #pragma omp simd reduction(+ : fx, fy, fz, tx, ty, tz, ll, touching) reduction(max : hkey)
 #pragma clang loop interleave_count(1)   // one vector an iteration: a particle has a few pairs
       for (Index q = 0; q < m; ++q) {
-        const Index slot = nb_slot(i, k0 + q, n, nl.max_nb);
+        const Index slot = row + k0 + q;
         const Index j = nl.nbr[slot];
         const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true>(p, nl, slot, i, j, a, box, c, s);
         fx += t.f.x; fy += t.f.y; fz += t.f.z;
@@ -362,7 +362,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
     contacts += React::kSides * touching;
   } else {
     for (Index k = 0; k < cnt; ++k) {
-      const Index slot = nb_slot(i, k, n, nl.max_nb);
+      const Index slot = nb_slot(nl, i, k);
       const Index j = nl.nbr[slot];
       const PairTerm t = pair_term<kFriction, kRolling, kBridges, kBinder, false>(p, nl, slot, i, j, a, box, c, s);
       if (kBinder) {

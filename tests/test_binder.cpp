@@ -410,7 +410,7 @@ TEST(Binder, BondsFormOnlyBehindTheFrontAsItPasses) {
     const Index n = nl.n();
     for (Index i = 0; i < n; ++i)
       for (Index k = 0; k < std::min(nl.count[i], nl.max_nb()); ++k) {
-        const Index slot = nb_slot(i, k, n, nl.max_nb());
+        const Index slot = nl.slot(i, k);
         if (!(nl.flag[slot] & kFlagBond)) continue;
         ASSERT_GT(double(st.z[i]), e.front_z()) << "a bonded particle below the front";
         ASSERT_GT(double(st.z[nl.nbr[slot]]), e.front_z()) << "a bonded particle below the front";

@@ -1,6 +1,7 @@
 // Neighbour lists against a brute-force O(N^2) search, contact history across rebuilds
 // and reorders, and Newton's third law for every pair term.
 #include <gtest/gtest.h>
+#include <omp.h>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -29,7 +30,7 @@ std::set<Pair> listed_pairs(Engine& e) {
   for (Index i = 0; i < n; ++i) {
     EXPECT_LE(nl.count[i], nl.max_nb());
     for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
-      const std::int64_t a = st.id[i], b = st.id[nl.nbr[nb_slot(i, k, n, nl.max_nb())]];
+      const std::int64_t a = st.id[i], b = st.id[nl.nbr[nl.slot(i, k)]];
       EXPECT_TRUE(out.insert({a, b}).second) << "pair listed twice";
       if (nl.half) EXPECT_TRUE(out.insert({b, a}).second) << "half list holds both directions";
     }
@@ -241,7 +242,7 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
   const Index n = e.size();
   for (Index i = 0; i < n; ++i) {
     for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
-      const Index s = nb_slot(i, k, n, nl.max_nb());
+      const Index s = nl.slot(i, k);
       if (nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0) {
         // Keyed from the smaller id; the spring seen from the other side is the negative.
         const std::int64_t a = st.id[i], b = st.id[nl.nbr[s]];
@@ -310,7 +311,7 @@ TEST_P(ContactHistory, TheRebuildPacksOnlyTheSlotsThatHoldHistory) {
   Index held = 0, listed = 0;
   for (Index i = 0; i < n; ++i)
     for (Index k = 0; k < nl.count[i] && k < m; ++k) {
-      const Index s = nb_slot(i, k, n, m);
+      const Index s = nl.slot(i, k);
       held += nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0 || nl.flag[s] != 0;
       ++listed;
     }
@@ -485,6 +486,43 @@ TEST(NeighborList, HalfAndFullListsMatchBruteForce) {
     c.neighbor.list = kind;
     Engine e(c, random_packing(500, 4e-6, 4e-6, 3e-6, 21));
     EXPECT_EQ(e.half_list(), std::string(kind) == "half");
+    expect_same(listed_pairs(e), brute_force(e));
+  }
+}
+
+// The host packs each thread's run of rows (nb_slot): particle i + 1's row starts right after
+// i's listed slots, except where one thread's run ends and the next one's begins at its first
+// particle's i * max_nb. So the listed slots are the front of each run, no two rows share a
+// slot, and the unused max_nb - count of every row lie at the run's end, where the pair pass
+// does not stream them. A checkpoint is read into rows i * max_nb (unpack_rows).
+TEST(NeighborList, TheHostPacksItsRowsAndNoTwoShareASlot) {
+  if (kOffload) GTEST_SKIP() << "a device's slot (i, k) is k * n + i";
+  for (const char* kind : {"full", "half"}) {
+    Config c = packing_config(true, 4e-6, 4e-6);
+    c.neighbor.list = kind;
+    Engine e(c, random_packing(1500, 4e-6, 4e-6, 3e-6, 5));
+    for (int step = 0; step < 20; ++step) e.step();
+    e.rebuild();
+    auto& nl = e.neighbors();
+    const Index n = e.size(), m = nl.max_nb();
+    const int threads = omp_get_max_threads();
+    Index breaks = 0, listed = 0;
+    std::vector<int> used(static_cast<std::size_t>(n) * m, 0);
+    for (Index i = 0; i < n; ++i) {
+      ASSERT_GE(nl.row[i], 0);
+      ASSERT_LE(nl.row[i] + nl.listed(i), n * m) << i;
+      for (Index k = 0; k < nl.listed(i); ++k) ASSERT_EQ(++used[nl.slot(i, k)], 1) << "slot shared at " << i;
+      listed += nl.listed(i);
+      if (i + 1 < n && nl.row[i + 1] != nl.row[i] + nl.listed(i)) {
+        ++breaks;
+        EXPECT_EQ(nl.row[i + 1], (i + 1) * m) << "a run starts at its first particle's i * max_nb";
+      }
+    }
+    EXPECT_EQ(nl.row[0], 0);
+    EXPECT_LE(breaks, threads - 1) << kind;
+    // Packed: the listed slots are the front of each run, a small part of n * max_nb.
+    EXPECT_GT(listed, n);
+    EXPECT_LT(listed, n * m * 3 / 4) << kind;
     expect_same(listed_pairs(e), brute_force(e));
   }
 }

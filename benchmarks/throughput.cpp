@@ -329,9 +329,14 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
     // Per listed slot: the neighbour index, the spring read and written, the flags with bridges.
     const double slot = sizeof(drydem::Index) + (f.friction ? 6 * R : 0) + (f.bridges ? 2 : 0);
     const double per = cnt.size() > 0 ? listed / double(cnt.size()) : 0.0;
+    // A half list's force buffers: the pair pass reads and writes the thread's own 7 values a
+    // particle, and the pass that sums them reads and clears one buffer a particle (only the
+    // blocks a thread added to are read: kernels/pair_forces.cpp), whatever the thread count.
+    const double buffers = eng.half_list() ? 4 * 7 * R : 0.0;
     r["stream_bytes_per_particle_step"] = {{"store", drift + pairs + kick},
                                            {"list", per * slot},
-                                           {"total", drift + pairs + kick + per * slot},
+                                           {"half_buffers", buffers},
+                                           {"total", drift + pairs + kick + per * slot + buffers},
                                            {"listed_per_particle", per}};
   }
   r["device_bytes"] = eng.device_bytes();

@@ -177,7 +177,7 @@ class Engine {
   ParticleStore store_;
   NeighborList nl_;
   HistoryPack history_;   // the old list's contacts, at a rebuild
-  std::vector<Real> half_buffers_;   // a half list's per-thread force buffers (pair_forces)
+  HalfBuffers half_buffers_;   // a half list's per-thread force buffers (pair_forces)
   BodyStore bodies_;
   DeviceArray<Index> body_key_, body_count_, body_cursor_;
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)

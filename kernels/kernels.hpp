@@ -134,10 +134,17 @@ struct PairOut {
   Index bonds_broken = 0;       // binder bonds that broke in this evaluation (from both sides)
   Real bond_length_min = kNoBondLength;  // min over intact bonds of L / min(R_i, R_j) (the step bound)
 };
-// A half list (host backend) needs half_buffers: the caller's per-thread force buffers, grown
-// here as needed (7 x n x threads values); a full list does not use them.
+// A half list's per-thread force buffers (7 values a particle) and, per thread, a flag for
+// each block of 2^kHalfBlockBits particles it added to; pair_forces grows them as needed.
+constexpr int kHalfBlockBits = 9;   // 512 particles
+struct HalfBuffers {
+  std::vector<Real> sums;
+  std::vector<Index> touched;   // not bytes: a byte store may alias anything, which costs the pair loop its registers
+};
+// A half list (host backend) needs half_buffers, the caller's, kept between calls; a full
+// list does not use them.
 PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c,
-                    StepParams s, std::vector<Real>* half_buffers = nullptr);
+                    StepParams s, HalfBuffers* half_buffers = nullptr);
 
 // integrate: velocity Verlet. kick_drift does the first half kick and the drift (wrapping
 // into the periodic box) and returns the largest squared displacement since the last

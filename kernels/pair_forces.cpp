@@ -394,7 +394,7 @@ PairOut pair_out(Real hmax, Real lmin, Index contacts, Index bonds, Index broken
 // Full list, on the device and the host: one thread per particle, its sums in registers,
 // written once.
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
-PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s, std::vector<Real>*) {
+PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s, HalfBuffers*) {
   const Index n = p.n;
   Real hmax = 0, lmin = kNoBondLength;
   Index contacts = 0, bonds = 0, broken = 0;
@@ -414,31 +414,39 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
 
 #if !defined(DRYDEM_OFFLOAD)
 // A half list's pair: the reaction on j (-f, its own torque, the shared rolling limit) into
-// this thread's buffer, 7 values a particle.
+// this thread's buffer, 7 values a particle, and j's block marked as one this thread added to.
 struct BufferReaction {
   static constexpr Index kSides = 2;        // a pair is listed once
   static constexpr bool kSkipZero = true;
   Real* b;
+  Index* touched;
   void operator()(Index j, const PairTerm& q) const {
     Real* bj = b + 7 * static_cast<std::size_t>(j);
     bj[0] -= q.f.x; bj[1] -= q.f.y; bj[2] -= q.f.z;
     bj[3] += q.tj.x; bj[4] += q.tj.y; bj[5] += q.tj.z;
     bj[6] += q.roll;
+    touched[j >> kHalfBlockBits] = 1;
   }
 };
 
 // Host half list: pair (i, j) is stored once, at the smaller index. Each thread adds its
 // pairs into its own buffer (the engine's, `buf`); the buffers are summed in a fixed order,
-// so the result depends only on the thread count. The pass that sums them leaves them zero for
-// the next call (a new or grown buffer is zero too), so no pass of its own clears them.
+// so the result depends only on the thread count. A thread adds to its own run of particles and
+// to the few blocks just past it and across the periodic wrap, so the pass that sums them reads
+// a buffer only in the blocks that thread marked (every other block of it is zero): about one
+// buffer a particle instead of one for each thread. That pass leaves the buffers and marks zero
+// for the next call (a new or grown buffer is zero too), so no pass of its own clears them.
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
 PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
-                         std::vector<Real>* half_buffers) {
+                         HalfBuffers* half_buffers) {
   const Index n = p.n;
   const int nt = omp_get_max_threads();
-  std::vector<Real>& buf = *half_buffers;
+  std::vector<Real>& buf = half_buffers->sums;
+  std::vector<Index>& marks = half_buffers->touched;
   const std::size_t stride = 7 * static_cast<std::size_t>(n);
+  const Index blocks = (n + (Index(1) << kHalfBlockBits) - 1) >> kHalfBlockBits;
   if (buf.size() < stride * nt) buf.resize(stride * nt);
+  if (marks.size() < static_cast<std::size_t>(blocks) * nt) marks.resize(static_cast<std::size_t>(blocks) * nt);
   Real hmax = 0, lmin = kNoBondLength;
   Index contacts = 0, bonds = 0, broken = 0;
   int used = 1;
@@ -448,7 +456,8 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
 #pragma omp single
     used = omp_get_num_threads();
     Real* b = buf.data() + stride * t;
-    const BufferReaction react{b};
+    Index* mark = marks.data() + static_cast<std::size_t>(blocks) * t;
+    const BufferReaction react{b, mark};
 #pragma omp for schedule(static)
     for (Index i = 0; i < n; ++i) {
       Vec3 F{0, 0, 0}, T{0, 0, 0};
@@ -459,27 +468,39 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
       bi[0] += F.x; bi[1] += F.y; bi[2] += F.z;
       bi[3] += T.x; bi[4] += T.y; bi[5] += T.z;
       bi[6] += L;
+      mark[i >> kHalfBlockBits] = 1;
     }
 #pragma omp for schedule(static)
-    for (Index i = 0; i < n; ++i) {
-      Real v[7] = {0, 0, 0, 0, 0, 0, 0};
+    for (Index blk = 0; blk < blocks; ++blk) {
+      const Index i0 = blk << kHalfBlockBits;
+      const Index i1 = i0 + (Index(1) << kHalfBlockBits) < n ? i0 + (Index(1) << kHalfBlockBits) : n;
+      bool from[64];   // the threads that added to this block (more than 64: each one is read)
       for (int u = 0; u < used; ++u) {
-        Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
-        for (int k = 0; k < 7; ++k) {
-          v[k] += bi[k];
-          bi[k] = 0;
-        }
+        Index& m = marks[static_cast<std::size_t>(blocks) * u + blk];
+        if (u < 64) from[u] = m != 0;
+        m = 0;
       }
-      p.fx[i] = v[0]; p.fy[i] = v[1]; p.fz[i] = v[2];
-      p.tx[i] = v[3]; p.ty[i] = v[4]; p.tz[i] = v[5];
-      p.roll[i] = v[6];
+      for (Index i = i0; i < i1; ++i) {
+        Real v[7] = {0, 0, 0, 0, 0, 0, 0};
+        for (int u = 0; u < used; ++u) {
+          if (u < 64 && !from[u]) continue;
+          Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
+          for (int k = 0; k < 7; ++k) {
+            v[k] += bi[k];
+            bi[k] = 0;
+          }
+        }
+        p.fx[i] = v[0]; p.fy[i] = v[1]; p.fz[i] = v[2];
+        p.tx[i] = v[3]; p.ty[i] = v[4]; p.tz[i] = v[5];
+        p.roll[i] = v[6];
+      }
     }
   }
   return pair_out(hmax, lmin, contacts, bonds, broken);
 }
 #endif
 
-using PairFn = PairOut (*)(ParticleView, NeighborView, Box, ContactParams, StepParams, std::vector<Real>*);
+using PairFn = PairOut (*)(ParticleView, NeighborView, Box, ContactParams, StepParams, HalfBuffers*);
 
 template <int kMask, bool kHalf>
 constexpr PairFn variant() {
@@ -500,7 +521,7 @@ constexpr std::array<PairFn, sizeof...(M)> table(std::integer_sequence<int, M...
 bool half_list_supported() { return !kOffload; }
 
 PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
-                    std::vector<Real>* half_buffers) {
+                    HalfBuffers* half_buffers) {
   static constexpr auto full = table<false>(std::make_integer_sequence<int, 32>{});
   static constexpr auto half = table<true>(std::make_integer_sequence<int, 32>{});
   const int mask = (f.friction ? 1 : 0) | (f.rolling ? 2 : 0) | (f.bridges ? 4 : 0) | (f.wall ? 8 : 0) | (f.binder ? 16 : 0);

@@ -527,14 +527,22 @@ TEST(NeighborList, TheHostPacksItsRowsAndNoTwoShareASlot) {
   }
 }
 
-TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
+// At every thread count: a thread's reactions land in its own run, the blocks past it and across
+// the periodic wrap, and the pass that sums the buffers reads only the blocks each thread marked
+// (1,500 particles: 3 blocks of 512, so 3 and 4 threads add to blocks they do not own).
+class HalfListThreads : public ::testing::TestWithParam<int> {};
+INSTANTIATE_TEST_SUITE_P(Threads, HalfListThreads, ::testing::Values(1, 2, 3, 4));
+
+TEST_P(HalfListThreads, HalfListGivesTheFullListsForcesToRounding) {
   if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
-  Config c = packing_config(true, 4e-6, 4e-6);
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(GetParam());
+  Config c = packing_config(true, 6e-6, 6e-6);
   c.bridge.enabled = true;
   c.fluid.medium = "air";
   c.wall.enabled = true;
   c.material.rolling_friction = 0.3e-3;
-  const Scene s = random_packing(400, 4e-6, 4e-6, 3e-6, 17, 0.2e-6, 0.3e-6, 0.05);
+  const Scene s = random_packing(1500, 6e-6, 6e-6, 3e-6, 17, 0.2e-6, 0.3e-6, 0.05);
   c.neighbor.list = "full";
   Engine full(c, s);
   c.neighbor.list = "half";
@@ -543,6 +551,7 @@ TEST(PairForces, HalfListGivesTheFullListsForcesToRounding) {
     full.step();
     half.step();
   }
+  omp_set_num_threads(before);
   const Snapshot a = full.snapshot(), b = half.snapshot();
   double fscale = 0;
   for (std::size_t i = 0; i < a.x.size(); ++i) fscale = std::max(fscale, std::abs(a.fx[i]) + std::abs(a.fz[i]));

@@ -92,8 +92,10 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
   // The host packs the rows: each thread takes a run of particles and puts each one's row
   // right after the last one's, from the first's i * max_nb (a run of m particles has m *
   // max_nb slots, and a row takes at most max_nb). The pair pass then streams the listed
-  // slots only.
-#pragma omp parallel reduction(max : maxc)
+  // slots only. The views are the threads' own copies (firstprivate), as in DRYDEM_FOR: a
+  // shared one is read through a pointer, and its Index fields may alias the slots the loop
+  // writes, so each store reloaded them (the demo's rebuild stage took 3.3-3.7 s instead of 2.9).
+#pragma omp parallel reduction(max : maxc) firstprivate(p, g, box, cell_start, nl, skin, extra_cut, extra_above)
   {
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);

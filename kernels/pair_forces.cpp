@@ -436,6 +436,8 @@ struct BufferReaction {
 // a buffer only in the blocks that thread marked (every other block of it is zero): about one
 // buffer a particle instead of one for each thread. That pass leaves the buffers and marks zero
 // for the next call (a new or grown buffer is zero too), so no pass of its own clears them.
+// Each thread has its own copies of the views (firstprivate): the pair loop's byte stores (the
+// flags) may alias anything a thread reads through a pointer to a shared one.
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
 PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
                          HalfBuffers* half_buffers) {
@@ -450,7 +452,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
   Real hmax = 0, lmin = kNoBondLength;
   Index contacts = 0, bonds = 0, broken = 0;
   int used = 1;
-#pragma omp parallel reduction(max : hmax) reduction(min : lmin) reduction(+ : contacts, bonds, broken)
+#pragma omp parallel reduction(max : hmax) reduction(min : lmin) reduction(+ : contacts, bonds, broken) firstprivate(p, nl, box, c, s)
   {
     const int t = omp_get_thread_num();
 #pragma omp single

@@ -676,7 +676,7 @@ Snapshot Engine::snapshot() {
   for (Index k = 0; k < n; ++k) { s.id[k] = store_.id[idx[k]]; s.body[k] = store_.body[idx[k]]; }
   if (feat_.binder) {
     // A full list holds each bond in both particles' slots, a half list in one of them.
-    nl_.nbr.pull(); nl_.count.pull(); nl_.row.pull(); nl_.flag.pull();
+    nl_.nbr.pull(); nl_.count.pull(); nl_.flag.pull();
     std::vector<std::int64_t> intact(n, 0), broken(n, 0);
     for (Index i = 0; i < n; ++i)
       for (Index k = 0; k < nl_.listed(i); ++k) {
@@ -787,7 +787,6 @@ void Engine::save(Blob& b) {
   put_array(b, store_.body);
   b.put(nl_.max_nb());
   b.put(nl_.half);
-  if (!kOffload) { nl_.count.pull(); nl_.row.pull(); }
   put_slots(b, nl_.nbr, nl_); put_array(b, nl_.count);
   put_slots(b, nl_.zx, nl_); put_slots(b, nl_.zy, nl_); put_slots(b, nl_.zz, nl_);
   put_slots(b, nl_.flag, nl_);

@@ -476,16 +476,10 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
     for (Index blk = 0; blk < blocks; ++blk) {
       const Index i0 = blk << kHalfBlockBits;
       const Index i1 = i0 + (Index(1) << kHalfBlockBits) < n ? i0 + (Index(1) << kHalfBlockBits) : n;
-      bool from[64];   // the threads that added to this block (more than 64: each one is read)
-      for (int u = 0; u < used; ++u) {
-        Index& m = marks[static_cast<std::size_t>(blocks) * u + blk];
-        if (u < 64) from[u] = m != 0;
-        m = 0;
-      }
       for (Index i = i0; i < i1; ++i) {
         Real v[7] = {0, 0, 0, 0, 0, 0, 0};
         for (int u = 0; u < used; ++u) {
-          if (u < 64 && !from[u]) continue;
+          if (marks[static_cast<std::size_t>(blocks) * u + blk] == 0) continue;   // thread u added nothing here
           Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
           for (int k = 0; k < 7; ++k) {
             v[k] += bi[k];
@@ -496,6 +490,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
         p.tx[i] = v[3]; p.ty[i] = v[4]; p.tz[i] = v[5];
         p.roll[i] = v[6];
       }
+      for (int u = 0; u < used; ++u) marks[static_cast<std::size_t>(blocks) * u + blk] = 0;
     }
   }
   return pair_out(hmax, lmin, contacts, bonds, broken);

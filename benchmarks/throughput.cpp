@@ -6,7 +6,10 @@
 //   peer       the CSV as it is (19,712 spheres, 18 x 25 um periodic box)
 //   dense-1e4  the CSV cut at the height that leaves 10,000 spheres (scene.max_z)
 //   dense-1e5  5 x 1 tiles of the CSV (98,560 spheres)
+//   dense-2e5  2 x 5 tiles (197,120 spheres), dense-5e5 5 x 5 tiles (492,800)
 //   dense-1e6  7 x 7 tiles of the CSV (965,888 spheres); not in the default set
+//   strip-1e6  1 x 49 tiles (965,888 spheres in a strip as wide as the peer scene)
+//   dense-4e6, dense-1e7, platelets, platelets-as-spheres, peer-minimal, peer-full: see below
 //
 // Engine construction and the warm-up steps are not timed. Each repeat times `steps`
 // consecutive steps of the same engine; the median wall time gives particle_steps_per_s.
@@ -60,6 +63,13 @@ const std::vector<Workload>& workloads() {
       {"dense-1e4", 1, 1, 10000, 500},
       {"dense-1e5", 5, 1, 0, 500},
       {"dense-1e6", 7, 7, 0, 100},
+      // Between them, for the cost against the memory in use (1.7 and 4.3 x 10^8 bytes).
+      {"dense-2e5", 2, 5, 0, 200},
+      {"dense-5e5", 5, 5, 0, 100},
+      // As many spheres as dense-1e6 in a strip one tile wide: a sphere's neighbours lie as
+      // close to it in memory as in the peer scene (the cell rows are as short), so what it
+      // costs beyond the peer's comes from the memory in use, not from the cell order.
+      {"strip-1e6", 1, 49, 0, 100},
       {"dense-4e6", 10, 20, 0, 50},    // 3.94e6: the largest the device check runs
       {"dense-1e7", 20, 25, 0, 20},    // 9.86e6: GPU memory, ~20 GB
       {"platelets", 1, 1, 0, 500, 1},

@@ -303,6 +303,8 @@ struct NoReaction {
 // for the other particle j: nothing for a full list, the reaction into a buffer for a half
 // list (whose pairs are listed once, so its counts take each pair twice and a pair with no
 // force or torque is skipped).
+constexpr Index kVectorWidth = 4;   // doubles in an AVX2 vector (x86-64-v3)
+
 template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder, class React>
 DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl, Index i, const Box& box,
                                   const ContactParams& c, const StepParams& s, const React& react, Vec3& F,
@@ -326,17 +328,19 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
     Index touching = 0;
     for (Index k0 = 0; k0 < cnt; k0 += kChunk) {
       const Index m = cnt - k0 < kChunk ? cnt - k0 : kChunk;
+      const Index m4 = m & ~Index(kVectorWidth - 1);   // the pairs that fill whole vectors
       Real rf[7][kChunk];
       Index rj[kChunk];
-#pragma omp simd reduction(+ : fx, fy, fz, tx, ty, tz, ll, touching) reduction(max : hkey)
-#pragma clang loop interleave_count(1)   // one vector an iteration: a particle has a few pairs
-      for (Index q = 0; q < m; ++q) {
+      Real cfx = 0, cfy = 0, cfz = 0, ctx = 0, cty = 0, ctz = 0, cll = 0;   // this chunk's sums
+#pragma omp simd reduction(+ : cfx, cfy, cfz, ctx, cty, ctz, cll, touching) reduction(max : hkey)
+#pragma clang loop interleave_count(1) vectorize_width(4)   // one vector an iteration: a particle has a few pairs
+      for (Index q = 0; q < m4; ++q) {
         const Index slot = row + k0 + q;
         const Index j = nl.nbr[slot];
         const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true>(p, nl, slot, i, j, a, box, c, s);
-        fx += t.f.x; fy += t.f.y; fz += t.f.z;
-        tx += t.ti.x; ty += t.ti.y; tz += t.ti.z;
-        ll += t.roll;
+        cfx += t.f.x; cfy += t.f.y; cfz += t.f.z;
+        ctx += t.ti.x; cty += t.ti.y; ctz += t.ti.z;
+        cll += t.roll;
         const RealKey key = max_key(t.h / t.rmin);
         hkey = key > hkey ? key : hkey;
         touching += t.h > Real(0) ? Index(1) : Index(0);
@@ -345,6 +349,28 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
         rf[6][q] = t.roll;
         rj[q] = j;
       }
+      // The last m - m4 pairs, which a vector loop leaves to a scalar copy of its body (every
+      // term, every pair): the branching scalar term instead, which skips the contact terms of
+      // a pair out of contact and everything of one out of reach. Added to the chunk's sums
+      // after the vector's, as that copy adds them, so the sums are the same to the bit.
+      for (Index q = m4; q < m; ++q) {
+        const Index slot = row + k0 + q;
+        const Index j = nl.nbr[slot];
+        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, false>(p, nl, slot, i, j, a, box, c, s);
+        cfx += t.f.x; cfy += t.f.y; cfz += t.f.z;
+        ctx += t.ti.x; cty += t.ti.y; ctz += t.ti.z;
+        cll += t.roll;
+        const RealKey key = max_key(t.h / t.rmin);
+        hkey = key > hkey ? key : hkey;
+        touching += t.h > Real(0) ? Index(1) : Index(0);
+        rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
+        rf[3][q] = t.tj.x; rf[4][q] = t.tj.y; rf[5][q] = t.tj.z;
+        rf[6][q] = t.roll;
+        rj[q] = j;
+      }
+      fx += cfx; fy += cfy; fz += cfz;
+      tx += ctx; ty += cty; tz += ctz;
+      ll += cll;
       if (React::kSides == 2) {
         for (Index q = 0; q < m; ++q) {
           PairTerm t;

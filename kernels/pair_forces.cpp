@@ -353,6 +353,9 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
       // term, every pair): the branching scalar term instead, which skips the contact terms of
       // a pair out of contact and everything of one out of reach. Added to the chunk's sums
       // after the vector's, as that copy adds them, so the sums are the same to the bit.
+      // The body is the vector loop's but for kVector: with the two as one inline helper
+      // (the term, the sums by reference, the reaction arrays) clang 19 vectorizes only 8 of
+      // the 24 variants, so it is written out twice.
       for (Index q = m4; q < m; ++q) {
         const Index slot = row + k0 + q;
         const Index j = nl.nbr[slot];

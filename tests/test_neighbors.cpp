@@ -566,6 +566,67 @@ TEST_P(HalfListThreads, HalfListGivesTheFullListsForcesToRounding) {
   EXPECT_EQ(full.last_pair().contacts, half.last_pair().contacts);
 }
 
+// A CPU's pair loop runs a row's whole fours as vectors and the rest with the branching scalar
+// term (pair_forces.cpp); the two must give a pair the same bits. Five satellites round a hub,
+// none near another, so each satellite's only pair is with the hub: on the full list each
+// satellite's row holds that pair alone (the scalar term), on the half list the hub's row holds
+// all five (four in a vector, one in the remainder), and the hub's row is the same on both.
+// The two runs then differ only in which term a satellite's pair got, and every step's state
+// is the same to the bit: touching pairs with friction, rolling and damping, a bridged pair
+// with a gap, and one listed within the skin but out of the bridge's reach.
+TEST(PairForces, TheVectorAndTheScalarTermGiveAPairTheSameBits) {
+  if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
+  Config c = packing_config(false, 4e-6, 4e-6);
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";   // bridged wherever in reach
+  c.material.rolling_friction = 2.5e-8;
+  c.wall.enabled = false;
+  const double R = 0.4e-6, r = 0.1e-6, z0 = 1e-6;
+  Scene s;
+  add(s, 2e-6, 2e-6, z0, 0.01, -0.02, 0.005, 2e4, -1e4, 3e4, R);   // the hub, id 0: first in its cell
+  // Distance from the hub: overlaps of 20 and 8 nm, touching by 2 nm, a 30 nm gap (bridged),
+  // and one beyond the bridge's reach but within the skin of the list.
+  const double gap[5] = {-20e-9, -8e-9, -2e-9, 30e-9, 0.0};
+  const double dir[5][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
+  for (int k = 0; k < 5; ++k) {
+    const double d = R + r + gap[k];
+    add(s, 2e-6 + d * dir[k][0], 2e-6 + d * dir[k][1], z0 + d * dir[k][2], -0.03 * dir[k][0] + 0.01 * k,
+        -0.03 * dir[k][1] - 0.02, -0.03 * dir[k][2] + 0.004 * k, 1e5 * k, -5e4, 2e4 * (k - 2), r);
+  }
+  // The fifth just past the bridge's reach, within the skin; the satellites' listing reach
+  // (2 r + d_rupt + skin) short of their nearest spacing, (R + r) sqrt(2).
+  const double d_rupt = contact_params(c).d_rupt;
+  ASSERT_GT(d_rupt, 0.0);
+  ASSERT_LT(2 * r + d_rupt + c.neighbor.skin, std::sqrt(2.0) * (R + r - 20e-9)) << "the satellites must not pair";
+  s.z[5] = z0 + R + r + d_rupt + 0.2 * c.neighbor.skin;
+  c.neighbor.list = "full";
+  Engine full(c, s);
+  c.neighbor.list = "half";
+  Engine half(c, s);
+  ASSERT_EQ(full.last_pair().contacts, 6);   // three touching pairs, counted at both particles
+  {   // the start's forces are the states named (a test of zeros would pass anyway); by id
+    const Snapshot a = full.snapshot();
+    const double pull = contact_params(c).kappa * std::sqrt(R * r);   // the bridge in contact
+    EXPECT_GT(a.fx[1], -0.99 * pull) << "Hertz pushes the +x satellite against the bridge's pull";
+    EXPECT_GT(a.fy[4], 0.0) << "the bridged -y satellite is pulled to the hub";
+    EXPECT_EQ(std::abs(a.fx[5]) + std::abs(a.fy[5]) + std::abs(a.fz[5]), 0.0) << "beyond the bridge's reach";
+  }
+  for (int step = 0; step < 40; ++step) {
+    full.step();
+    half.step();
+    const Snapshot a = full.snapshot(), b = half.snapshot();
+    ASSERT_EQ(a.id, b.id);
+    for (std::size_t i = 0; i < a.id.size(); ++i) {
+      for (const auto f : {&Snapshot::x, &Snapshot::y, &Snapshot::z, &Snapshot::vx, &Snapshot::vy, &Snapshot::vz,
+                           &Snapshot::wx, &Snapshot::wy, &Snapshot::wz, &Snapshot::fx, &Snapshot::fy, &Snapshot::fz})
+        ASSERT_EQ((a.*f)[i], (b.*f)[i]) << "step " << step << ", particle " << a.id[i];
+    }
+  }
+  // The bridges pull the satellites in (about 60 nm in the 40 steps): each pair touches by the end.
+  EXPECT_EQ(full.last_pair().contacts, 8);
+  EXPECT_EQ(half.last_pair().contacts, full.last_pair().contacts);
+}
+
 // The largest overlap ratio the force pass reports (it divides only where a ratio may beat the
 // largest so far) is the brute-force largest over every pair, h / min(R_i, R_j), and the plate,
 // h / R, on both lists: in a sparse packing the plate's is the largest, in a dense one a pair's.

@@ -21,10 +21,6 @@ inline bool offset_used(Index off, Index ncell) {
 // A cell coordinate one past either end of a periodic dimension, wrapped: no division.
 inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= ncell ? c - ncell : c); }
 
-}  // namespace
-
-namespace {
-
 // Particle i's neighbours into the slots first, first + stride, ...: the cells around it
 // searched, every pair in reach listed (once, at the smaller index, in a half list). Returns
 // the count, which may exceed max_nb (only max_nb are written: the host builds again with

@@ -409,7 +409,7 @@ TEST(Binder, BondsFormOnlyBehindTheFrontAsItPasses) {
     nl.nbr.pull(); nl.count.pull(); nl.flag.pull();
     const Index n = nl.n();
     for (Index i = 0; i < n; ++i)
-      for (Index k = 0; k < std::min(nl.count[i], nl.max_nb()); ++k) {
+      for (Index k = 0; k < nl.listed(i); ++k) {
         const Index slot = nl.slot(i, k);
         if (!(nl.flag[slot] & kFlagBond)) continue;
         ASSERT_GT(double(st.z[i]), e.front_z()) << "a bonded particle below the front";

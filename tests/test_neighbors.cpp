@@ -29,7 +29,7 @@ std::set<Pair> listed_pairs(Engine& e) {
   const Index n = e.size();
   for (Index i = 0; i < n; ++i) {
     EXPECT_LE(nl.count[i], nl.max_nb());
-    for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
+    for (Index k = 0; k < nl.listed(i); ++k) {
       const std::int64_t a = st.id[i], b = st.id[nl.nbr[nl.slot(i, k)]];
       EXPECT_TRUE(out.insert({a, b}).second) << "pair listed twice";
       if (nl.half) EXPECT_TRUE(out.insert({b, a}).second) << "half list holds both directions";
@@ -241,7 +241,7 @@ std::map<Pair, std::array<double, 3>> springs(Engine& e) {
   std::map<Pair, std::array<double, 3>> out;
   const Index n = e.size();
   for (Index i = 0; i < n; ++i) {
-    for (Index k = 0; k < nl.count[i] && k < nl.max_nb(); ++k) {
+    for (Index k = 0; k < nl.listed(i); ++k) {
       const Index s = nl.slot(i, k);
       if (nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0) {
         // Keyed from the smaller id; the spring seen from the other side is the negative.
@@ -310,7 +310,7 @@ TEST_P(ContactHistory, TheRebuildPacksOnlyTheSlotsThatHoldHistory) {
   const Index n = e.size(), m = nl.max_nb();
   Index held = 0, listed = 0;
   for (Index i = 0; i < n; ++i)
-    for (Index k = 0; k < nl.count[i] && k < m; ++k) {
+    for (Index k = 0; k < nl.listed(i); ++k) {
       const Index s = nl.slot(i, k);
       held += nl.zx[s] != 0 || nl.zy[s] != 0 || nl.zz[s] != 0 || nl.flag[s] != 0;
       ++listed;

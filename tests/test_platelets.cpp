@@ -374,7 +374,7 @@ TEST(Platelet, ConstituentsOfOneBodyNeverInteract) {
   nl.nbr.pull();
   nl.count.pull();
   for (Index i = 0; i < e.size(); ++i)
-    for (Index k = 0; k < nl.count[i]; ++k) ASSERT_NE(st.body[nl.nbr[nl.slot(i, k)]], st.body[i]);
+    for (Index k = 0; k < nl.listed(i); ++k) ASSERT_NE(st.body[nl.nbr[nl.slot(i, k)]], st.body[i]);
   const double E_eff = c.material.youngs_modulus / (1 - c.material.poisson_ratio * c.material.poisson_ratio);
   double fz = 0;
   for (Index i = 0; i < e.size(); ++i)

@@ -155,9 +155,10 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   check_bodies_fit(sc);
   ztop = std::max(ztop, bodies_top(sc));
   mmin_ = sphere_mass(cfg_.material.density, rmin_);
-  if (rmin_ == rmax_) {   // one radius: the bridge's constants of its pairs, once
+  if (rmin_ == rmax_) {   // one radius: its pairs' effective radius and bridge constants, once
     const Real R = Real(rmin_);
-    cp_.bridge_r1 = R;
+    cp_.r1 = R;
+    cp_.reff1 = R * R / (R + R);   // as pair_term computes a.R * Rj / (a.R + Rj)
     cp_.bridge_kR1 = bridge_prefactor(cp_.kappa, R, R);
     cp_.bridge_lambda1 = bridge_lambda(R, R, cp_.bridge_volume);
   }

@@ -129,6 +129,7 @@ class Engine {
   DtBound fixed_dt_ratio_bound() const { return fixed_ratio_bound_; }
   long long fixed_dt_ratio_step() const { return fixed_ratio_step_; }
   const Features& features() const { return feat_; }
+  const ContactParams& contact() const { return cp_; }   // r1 > 0: a scene of one radius
   const Config& config() const { return cfg_; }
   Index size() const { return store_.size(); }
   Index max_neighbors() const { return nl_.max_nb(); }

@@ -152,14 +152,17 @@ DRYDEM_INLINE void binder_term(PairTerm& out, const ParticleView& p, const Neigh
 // branches: every listed pair runs the same operations and what applies is selected. Else a
 // pair out of reach returns at once, and one out of contact skips the contact terms. Either
 // way a pair gets the same force to the bit.
-template <bool kFriction, bool kRolling, bool kBridges, bool kBinder, bool kVector>
+// kOne: a scene of one radius, c.r1 (the host's vector loop only): j's radius, the effective
+// radius and the bridge's constants are the scene's, computed once as the general path computes
+// them, so such a pair skips a load, two roots and four divisions for the same bits.
+template <bool kFriction, bool kRolling, bool kBridges, bool kBinder, bool kVector, bool kOne = false>
 DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
                                  const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
   static_assert(!(kVector && kBinder), "a bond's term branches: the binder runs the scalar loop");
   PairTerm out;
   const Vec3 d{min_image(a.r.x - p.x[j], box.lx, box.periodic_x),
                min_image(a.r.y - p.y[j], box.ly, box.periodic_y), a.r.z - p.z[j]};
-  const Real Rj = p.radius[j];
+  const Real Rj = kOne ? c.r1 : p.radius[j];
   const Real sum = a.R + Rj;
   const Real reach = kBinder ? sum + c.pair_reach : kBridges ? sum + c.d_rupt : sum;
   const Real d2 = norm2(d);
@@ -190,14 +193,14 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   Real fn = 0;
   if (kVector || touch) {
     const Real hc = touch ? h : Real(0);
-    const Real Reff = a.R * Rj / sum;
+    const Real Reff = kOne ? c.reff1 : a.R * Rj / sum;
     const Real im = a.im + pair_inv_mass(p, j);
     const Real vm = apart ? vd * inv : dot(a.v - vj, nrm);
     const Real un = apart ? ud * inv : dot(a.u - uj, nrm);
     const Real fn_c = damped_normal_force(c.E_eff, c.eta_contact, Reff, hc, un, vm, s.dt, im);
     fn = touch ? fn_c : Real(0);
     out.h = hc;
-    out.rmin = touch ? (a.R < Rj ? a.R : Rj) : Real(1);
+    out.rmin = touch ? (kOne ? c.r1 : a.R < Rj ? a.R : Rj) : Real(1);
     if (kFriction) {
       // A contact's spring turns and grows; one lost or out of reach is deleted.
       const ContactPoint q = contact_point(p, j, a, Rj, nrm, hc, vj, vm);
@@ -234,7 +237,7 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     // of a select, and one exponential is half the cost of two. The scalar loop evaluates the
     // law only for an active bridge.
     if (kVector || active) {
-      const bool one_radius = a.R == c.bridge_r1 && Rj == c.bridge_r1;
+      const bool one_radius = kOne || (a.R == c.r1 && Rj == c.r1);
       const Real kR = one_radius ? c.bridge_kR1 : bridge_prefactor(c.kappa, a.R, Rj);
       const Real lambda = one_radius ? c.bridge_lambda1 : bridge_lambda(a.R, Rj, c.bridge_volume);
       const Real fb = bridge_force_of(kR, lambda, delta, c.d_rupt);
@@ -305,26 +308,34 @@ struct NoReaction {
 // force or torque is skipped).
 constexpr Index kVectorWidth = 4;   // doubles in an AVX2 vector (x86-64-v3)
 
-template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder, class React>
+// Whether a variant runs the vector loop. clang 19 fails to vectorize friction without rolling,
+// and every variant in float (the loop transform gives up, with no reason given; 8 float lanes
+// would be more than a particle's pairs anyway): those variants, the binder's and a device's
+// run the scalar loop.
+constexpr bool vector_loop(bool friction, bool rolling, bool binder) {
+  return !kOffload && !binder && (rolling || !friction) && sizeof(Real) == 8;
+}
+
+template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder, bool kOne, class React>
 DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl, Index i, const Box& box,
                                   const ContactParams& c, const StepParams& s, const React& react, Vec3& F,
                                   Vec3& T, Real& L, Real& hmax, Real& lmin, Index& contacts, Index& bonds,
                                   Index& broken) {
   const Particle a = load(p, i, s.front_z);
   const Index cnt = listed(nl, i);
-  // clang 19 fails to vectorize friction without rolling, and every variant in float (the loop
-  // transform gives up, with no reason given; 8 float lanes would be more than a particle's
-  // pairs anyway): those variants, the binder's and a device's run the scalar loop.
-  constexpr bool kVectorLoop = !kOffload && !kBinder && (kRolling || !kFriction) && sizeof(Real) == 8;
+  constexpr bool kVectorLoop = vector_loop(kFriction, kRolling, kBinder);
+  static_assert(kVectorLoop || !kOne, "the one-radius term runs in the vector loop only");
   if constexpr (kVectorLoop) {
     // A CPU runs the pairs four to a vector (omp simd), in chunks whose reactions on j wait
     // in the chunk's arrays: each j is written once by the scalar loop after the vector one,
     // a scatter AVX2 does not have. The largest overlap ratio reduces as an integer key
-    // (max_key.hpp: clang reduces no floating-point max in a vector).
+    // (max_key.hpp: clang reduces no floating-point max in a vector). In a scene of one radius
+    // the key is the overlap's, divided once at the end: h / r1 is monotonic in h, so the
+    // largest ratio is the largest overlap's, to the bit.
     constexpr Index kChunk = 16;
     const Index row = nb_slot(nl, i, 0);   // a host's row: its slots are consecutive
     Real fx = 0, fy = 0, fz = 0, tx = 0, ty = 0, tz = 0, ll = 0;
-    RealKey hkey = max_key(hmax);
+    RealKey hkey = max_key(kOne ? Real(0) : hmax);
     Index touching = 0;
     for (Index k0 = 0; k0 < cnt; k0 += kChunk) {
       const Index m = cnt - k0 < kChunk ? cnt - k0 : kChunk;
@@ -337,11 +348,11 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
       for (Index q = 0; q < m4; ++q) {
         const Index slot = row + k0 + q;
         const Index j = nl.nbr[slot];
-        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true>(p, nl, slot, i, j, a, box, c, s);
+        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true, kOne>(p, nl, slot, i, j, a, box, c, s);
         cfx += t.f.x; cfy += t.f.y; cfz += t.f.z;
         ctx += t.ti.x; cty += t.ti.y; ctz += t.ti.z;
         cll += t.roll;
-        const RealKey key = max_key(t.h / t.rmin);
+        const RealKey key = max_key(kOne ? t.h : t.h / t.rmin);
         hkey = key > hkey ? key : hkey;
         touching += t.h > Real(0) ? Index(1) : Index(0);
         rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
@@ -359,11 +370,11 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
       for (Index q = m4; q < m; ++q) {
         const Index slot = row + k0 + q;
         const Index j = nl.nbr[slot];
-        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, false>(p, nl, slot, i, j, a, box, c, s);
+        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, false, kOne>(p, nl, slot, i, j, a, box, c, s);
         cfx += t.f.x; cfy += t.f.y; cfz += t.f.z;
         ctx += t.ti.x; cty += t.ti.y; ctz += t.ti.z;
         cll += t.roll;
-        const RealKey key = max_key(t.h / t.rmin);
+        const RealKey key = max_key(kOne ? t.h : t.h / t.rmin);
         hkey = key > hkey ? key : hkey;
         touching += t.h > Real(0) ? Index(1) : Index(0);
         rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
@@ -387,7 +398,12 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
     F += Vec3{fx, fy, fz};
     T += Vec3{tx, ty, tz};
     L += ll;
-    hmax = from_max_key(hkey);
+    if (kOne) {
+      const Real ratio = from_max_key(hkey) / c.r1;
+      hmax = ratio > hmax ? ratio : hmax;
+    } else {
+      hmax = from_max_key(hkey);
+    }
     contacts += React::kSides * touching;
   } else {
     for (Index k = 0; k < cnt; ++k) {
@@ -432,8 +448,8 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
   for (Index i = 0; i < n; ++i) {
     Vec3 F{0, 0, 0}, T{0, 0, 0};
     Real L = 0;
-    particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder>(p, nl, i, box, c, s, NoReaction{}, F, T, L, hmax,
-                                                                   lmin, contacts, bonds, broken);
+    particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder, false>(p, nl, i, box, c, s, NoReaction{}, F, T, L,
+                                                                          hmax, lmin, contacts, bonds, broken);
     p.fx[i] = F.x; p.fy[i] = F.y; p.fz[i] = F.z;
     p.tx[i] = T.x; p.ty[i] = T.y; p.tz[i] = T.z;
     p.roll[i] = L;
@@ -467,7 +483,7 @@ struct BufferReaction {
 // for the next call (a new or grown buffer is zero too), so no pass of its own clears them.
 // Each thread has its own copies of the views (firstprivate): the pair loop's byte stores (the
 // flags) may alias anything a thread reads through a pointer to a shared one.
-template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder>
+template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder, bool kOne>
 PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
                          HalfBuffers* half_buffers) {
   const Index n = p.n;
@@ -493,8 +509,8 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
     for (Index i = 0; i < n; ++i) {
       Vec3 F{0, 0, 0}, T{0, 0, 0};
       Real L = 0;
-      particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder>(p, nl, i, box, c, s, react, F, T, L, hmax, lmin,
-                                                                     contacts, bonds, broken);
+      particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder, kOne>(p, nl, i, box, c, s, react, F, T, L, hmax,
+                                                                           lmin, contacts, bonds, broken);
       Real* bi = b + 7 * static_cast<std::size_t>(i);
       bi[0] += F.x; bi[1] += F.y; bi[2] += F.z;
       bi[3] += T.x; bi[4] += T.y; bi[5] += T.z;
@@ -528,18 +544,21 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
 
 using PairFn = PairOut (*)(ParticleView, NeighborView, Box, ContactParams, StepParams, HalfBuffers*);
 
-template <int kMask, bool kHalf>
+// kOne (a scene of one radius) has variants of its own only where the half list's vector loop
+// runs; elsewhere it takes the general one.
+template <int kMask, bool kHalf, bool kOne>
 constexpr PairFn variant() {
+  constexpr bool fr = (kMask & 1) != 0, ro = (kMask & 2) != 0, br = (kMask & 4) != 0, wa = (kMask & 8) != 0,
+                 bi = (kMask & 16) != 0;
 #if !defined(DRYDEM_OFFLOAD)
-  if (kHalf)
-    return &pair_kernel_half<(kMask & 1) != 0, (kMask & 2) != 0, (kMask & 4) != 0, (kMask & 8) != 0, (kMask & 16) != 0>;
+  if (kHalf) return &pair_kernel_half<fr, ro, br, wa, bi, kOne && vector_loop(fr, ro, bi)>;
 #endif
-  return &pair_kernel<(kMask & 1) != 0, (kMask & 2) != 0, (kMask & 4) != 0, (kMask & 8) != 0, (kMask & 16) != 0>;
+  return &pair_kernel<fr, ro, br, wa, bi>;
 }
 
-template <bool kHalf, int... M>
+template <bool kHalf, bool kOne, int... M>
 constexpr std::array<PairFn, sizeof...(M)> table(std::integer_sequence<int, M...>) {
-  return {variant<M, kHalf>()...};
+  return {variant<M, kHalf, kOne>()...};
 }
 
 }  // namespace
@@ -548,11 +567,12 @@ bool half_list_supported() { return !kOffload; }
 
 PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
                     HalfBuffers* half_buffers) {
-  static constexpr auto full = table<false>(std::make_integer_sequence<int, 32>{});
-  static constexpr auto half = table<true>(std::make_integer_sequence<int, 32>{});
+  static constexpr auto full = table<false, false>(std::make_integer_sequence<int, 32>{});
+  static constexpr auto half = table<true, false>(std::make_integer_sequence<int, 32>{});
+  static constexpr auto half_one = table<true, true>(std::make_integer_sequence<int, 32>{});
   const int mask = (f.friction ? 1 : 0) | (f.rolling ? 2 : 0) | (f.bridges ? 4 : 0) | (f.wall ? 8 : 0) | (f.binder ? 16 : 0);
   if (nl.half && half_buffers == nullptr) throw std::logic_error("pair_forces: a half list needs per-thread buffers");
-  return (nl.half ? half : full)[mask](p, nl, box, c, s, half_buffers);
+  return (nl.half ? (c.r1 > Real(0) ? half_one : half) : full)[mask](p, nl, box, c, s, half_buffers);
 }
 
 }  // namespace drydem

@@ -627,6 +627,53 @@ TEST(PairForces, TheVectorAndTheScalarTermGiveAPairTheSameBits) {
   EXPECT_EQ(half.last_pair().contacts, full.last_pair().contacts);
 }
 
+// A scene of one radius runs the half list's vector loop with the scene's radius, effective
+// radius and bridge constants (ContactParams::r1) and the largest overlap ratio from the largest
+// overlap; the same scene with one far particle a little smaller runs the general term. Every
+// other particle is the same in both and the far one pairs with nothing, so for 60 steps and a
+// rebuild every state, the contact count and the largest overlap ratio are the same to the bit:
+// an overlapping packing on the plate, with friction, rolling, damping and bridges in air.
+TEST(PairForces, TheOneRadiusTermGivesTheGeneralTermsBits) {
+  if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
+  Config c = packing_config(true, 3e-6, 3e-6);
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";   // bridged wherever in reach
+  c.material.rolling_friction = 2.5e-8;
+  c.wall.enabled = true;
+  c.neighbor.list = "half";
+  const double R = 0.25e-6;
+  Scene one = random_packing(150, 3e-6, 3e-6, 2.5e-6, 7, R, R, 0.5);
+  add(one, 1.5e-6, 1.5e-6, 4.5e-6, 0, 0, 0, 0, 0, 0, R);   // far from the packing: the odd one
+  add(one, 0.3e-6, 0.3e-6, 6.5e-6, 0, 0, 0, 0, 0, 0, R);   // the highest, in both
+  Scene general = one;
+  general.radius[150] = 0.9 * R;
+  Engine a(c, one), b(c, general);
+  ASSERT_EQ(a.contact().r1, Real(R));
+  ASSERT_LT(b.contact().r1, 0);
+  ASSERT_GT(a.last_pair().contacts, 100) << "the packing must overlap";
+  ASSERT_GT(a.last_pair().max_overlap_ratio, 0.05);
+  for (int step = 0; step < 60; ++step) {
+    if (step == 30) {
+      a.rebuild();
+      b.rebuild();
+    }
+    a.step();
+    b.step();
+    const Snapshot sa = a.snapshot(), sb = b.snapshot();
+    ASSERT_EQ(sa.id, sb.id);
+    for (std::size_t i = 0; i < sa.id.size(); ++i) {
+      if (sa.id[i] == 150) continue;
+      for (const auto f : {&Snapshot::x, &Snapshot::y, &Snapshot::z, &Snapshot::vx, &Snapshot::vy, &Snapshot::vz,
+                           &Snapshot::wx, &Snapshot::wy, &Snapshot::wz, &Snapshot::fx, &Snapshot::fy, &Snapshot::fz})
+        ASSERT_EQ((sa.*f)[i], (sb.*f)[i]) << "step " << step << ", particle " << sa.id[i];
+    }
+    ASSERT_EQ(a.last_pair().contacts, b.last_pair().contacts) << "step " << step;
+    ASSERT_EQ(a.last_pair().max_overlap_ratio, b.last_pair().max_overlap_ratio) << "step " << step;
+  }
+  const Snapshot s = a.snapshot();
+  EXPECT_EQ(s.fx[150] + s.fy[150], 0.0) << "the odd one pairs with nothing";
+}
+
 // The largest overlap ratio the force pass reports (it divides only where a ratio may beat the
 // largest so far) is the brute-force largest over every pair, h / min(R_i, R_j), and the plate,
 // h / R, on both lists: in a sparse packing the plate's is the largest, in a dense one a pair's.

@@ -408,6 +408,7 @@ void Engine::rebuild() {
     if (need <= nl_.max_nb()) break;
     nl_.allocate(n, slots_for(need));   // overflow: grow and build again
   }
+  half_list_split(nl_.view(), &half_buffers_);   // the threads' shares of the new list
   carry_history(nl_.view(), history_.view(), cells_.order());
   if (feat_.bodies) update_members();
   ++rebuilds_;
@@ -822,6 +823,7 @@ void Engine::load(BlobReader& r) {
   get_slots(r, nl_.zz, n, max_nb, "the springs");
   get_slots(r, nl_.flag, n, max_nb, "the contact flags");
   nl_.unpack_rows();
+  half_list_split(nl_.view(), &half_buffers_);   // the shares a rebuild gave this list
   if (nl_.bonds) {
     for (auto* a : {&nl_.bl, &nl_.bsx, &nl_.bsy, &nl_.bsz, &nl_.bpx, &nl_.bpy, &nl_.bpz, &nl_.btw})
       get_slots(r, *a, n, max_nb, "the binder bonds");

@@ -140,7 +140,12 @@ constexpr int kHalfBlockBits = 9;   // 512 particles
 struct HalfBuffers {
   std::vector<Real> sums;
   std::vector<Index> touched;   // not bytes: a byte store may alias anything, which costs the pair loop its registers
+  // Thread t's rows, [split[t], split[t + 1]): shares of about equal work (listed pairs, and
+  // one for each row), from half_list_split, which whoever builds or reads a list calls. A
+  // split for another thread count or particle count is made again in pair_forces.
+  std::vector<Index> split;
 };
+void half_list_split(NeighborView nl, HalfBuffers* half_buffers);
 // A half list (host backend) needs half_buffers, the caller's, kept between calls; a full
 // list does not use them.
 PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c,

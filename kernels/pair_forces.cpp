@@ -458,6 +458,26 @@ PairOut pair_kernel(ParticleView p, NeighborView nl, Box box, ContactParams c, S
 }
 
 #if !defined(DRYDEM_OFFLOAD)
+// A thread's share of the half list's rows: as many listed pairs, each row counted as this
+// many more (the particle's own loads, sums and plate).
+constexpr Index kRowWeight = 1;
+
+// Thread t's rows [split[t], split[t + 1]): as near an equal share of the weight as whole rows
+// give, a function of the list's counts alone.
+void split_rows(const NeighborView& nl, int threads, std::vector<Index>& split) {
+  const Index n = nl.n;
+  split.assign(static_cast<std::size_t>(threads) + 1, n);
+  split[0] = 0;
+  long long total = 0;
+  for (Index i = 0; i < n; ++i) total += listed(nl, i) + kRowWeight;
+  long long acc = 0;
+  int u = 1;
+  for (Index i = 0; i < n && u < threads; ++i) {
+    acc += listed(nl, i) + kRowWeight;
+    while (u < threads && acc * threads >= total * u) split[static_cast<std::size_t>(u++)] = i + 1;
+  }
+}
+
 // A half list's pair: the reaction on j (-f, its own torque, the shared rolling limit) into
 // this thread's buffer, 7 values a particle, and j's block marked as one this thread added to.
 struct BufferReaction {
@@ -490,6 +510,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
   const int nt = omp_get_max_threads();
   std::vector<Real>& buf = half_buffers->sums;
   std::vector<Index>& marks = half_buffers->touched;
+  std::vector<Index>& split = half_buffers->split;
   const std::size_t stride = 7 * static_cast<std::size_t>(n);
   const Index blocks = (n + (Index(1) << kHalfBlockBits) - 1) >> kHalfBlockBits;
   if (buf.size() < stride * nt) buf.resize(stride * nt);
@@ -501,12 +522,16 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
   {
     const int t = omp_get_thread_num();
 #pragma omp single
-    used = omp_get_num_threads();
+    {
+      used = omp_get_num_threads();
+      // The shares half_list_split gave this list, unless they are for another team or list.
+      if (split.size() != static_cast<std::size_t>(used) + 1 || split.back() != n) split_rows(nl, used, split);
+    }
     Real* b = buf.data() + stride * t;
     Index* mark = marks.data() + static_cast<std::size_t>(blocks) * t;
     const BufferReaction react{b, mark};
-#pragma omp for schedule(static)
-    for (Index i = 0; i < n; ++i) {
+    const Index lo = split[static_cast<std::size_t>(t)], hi = split[static_cast<std::size_t>(t) + 1];
+    for (Index i = lo; i < hi; ++i) {
       Vec3 F{0, 0, 0}, T{0, 0, 0};
       Real L = 0;
       particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder, kOne>(p, nl, i, box, c, s, react, F, T, L, hmax,
@@ -517,8 +542,16 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
       bi[6] += L;
       mark[i >> kHalfBlockBits] = 1;
     }
-#pragma omp for schedule(static)
-    for (Index blk = 0; blk < blocks; ++blk) {
+#pragma omp barrier
+    // The sums by blocks, each thread's from the block nearest its share by count (the share
+    // the integrator's static loops give it), so it writes the forces it will read.
+    const auto first_block = [&](int u) {
+      const long long at = static_cast<long long>(n) * u / used + (1 << (kHalfBlockBits - 1));
+      const Index bb = Index(at >> kHalfBlockBits);
+      return u == used ? blocks : (bb < blocks ? bb : blocks);
+    };
+    const Index b_lo = first_block(t), b_hi = first_block(t + 1);
+    for (Index blk = b_lo; blk < b_hi; ++blk) {
       const Index i0 = blk << kHalfBlockBits;
       const Index i1 = i0 + (Index(1) << kHalfBlockBits) < n ? i0 + (Index(1) << kHalfBlockBits) : n;
       for (Index i = i0; i < i1; ++i) {
@@ -564,6 +597,15 @@ constexpr std::array<PairFn, sizeof...(M)> table(std::integer_sequence<int, M...
 }  // namespace
 
 bool half_list_supported() { return !kOffload; }
+
+void half_list_split(NeighborView nl, HalfBuffers* half_buffers) {
+#if !defined(DRYDEM_OFFLOAD)
+  if (nl.half) split_rows(nl, omp_get_max_threads(), half_buffers->split);
+#else
+  (void)nl;
+  (void)half_buffers;
+#endif
+}
 
 PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, ContactParams c, StepParams s,
                     HalfBuffers* half_buffers) {

@@ -566,6 +566,46 @@ TEST_P(HalfListThreads, HalfListGivesTheFullListsForcesToRounding) {
   EXPECT_EQ(full.last_pair().contacts, half.last_pair().contacts);
 }
 
+// The half list's rows are shared out by work, not by count (half_list_split): thread u's
+// share ends at the first row where the work so far (listed pairs, plus one a row) reaches u /
+// T of the whole, checked by brute force. The packing is tall (z is the cell order's slowest
+// axis) and twice as dense in its lower half, so a share by count would be unequal.
+TEST_P(HalfListThreads, EachThreadGetsAnEqualShareOfTheHalfListsWork) {
+  if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
+  const int threads = GetParam(), before = omp_get_max_threads();
+  Config c = packing_config(true, 3e-6, 3e-6);
+  c.neighbor.list = "half";
+  Scene s = random_packing(600, 3e-6, 3e-6, 4e-6, 23, 0.25e-6, 0.25e-6, 0.0);
+  const Scene upper = random_packing(300, 3e-6, 3e-6, 4e-6, 29, 0.25e-6, 0.25e-6, 0.0);
+  for (std::size_t k = 0; k < upper.size(); ++k)
+    add(s, upper.x[k], upper.y[k], upper.z[k] + 4e-6, 0, 0, 0, 0, 0, 0, 0.25e-6);
+  Engine e(c, s);
+  const NeighborList& nl = e.neighbors();
+  const Index n = e.size();
+  std::vector<long long> prefix(static_cast<std::size_t>(n) + 1, 0);
+  for (Index i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + nl.listed(i) + 1;
+  const long long total = prefix[n];
+  omp_set_num_threads(threads);
+  HalfBuffers hb;
+  half_list_split(e.neighbors().view(), &hb);
+  omp_set_num_threads(before);
+  ASSERT_EQ(hb.split.size(), static_cast<std::size_t>(threads) + 1);
+  EXPECT_EQ(hb.split.front(), 0);
+  EXPECT_EQ(hb.split.back(), n);
+  for (int u = 1; u < threads; ++u) {
+    const Index b = hb.split[u];
+    ASSERT_GT(b, hb.split[u - 1]);
+    EXPECT_GE(prefix[b] * threads, total * u) << "share " << u;
+    EXPECT_LT(prefix[b - 1] * threads, total * u) << "share " << u;
+  }
+  if (threads == 2) {   // the dense half's rows hold more pairs: its share has fewer rows
+    std::printf("the first share: %d of %d rows; by count it would hold %.3f of the work\n", hb.split[1], n,
+                double(prefix[n / 2]) / total);
+    EXPECT_GT(double(prefix[n / 2]) / total, 0.55);
+    EXPECT_LT(hb.split[1], n * 9 / 20);
+  }
+}
+
 // A CPU's pair loop runs a row's whole fours as vectors and the rest with the branching scalar
 // term (pair_forces.cpp); the two must give a pair the same bits. Five satellites round a hub,
 // none near another, so each satellite's only pair is with the hub: on the full list each

@@ -84,6 +84,28 @@ Config packing_config(bool periodic, double lx, double ly) {
   return c;
 }
 
+// A packing's config with bridges in air (bridged wherever in reach) and the demo's rolling lever.
+Config bridged_config(bool periodic, double lx, double ly, bool wall) {
+  Config c = packing_config(periodic, lx, ly);
+  c.bridge.enabled = true;
+  c.fluid.medium = "air";
+  c.material.rolling_friction = 2.5e-8;
+  c.wall.enabled = wall;
+  return c;
+}
+
+// Every particle's position, velocity, spin and force the same to the bit in a and b (by id),
+// but the particle `skip`'s. Call it through ASSERT_NO_FATAL_FAILURE.
+void expect_same_bits(const Snapshot& a, const Snapshot& b, int step, std::int64_t skip = -1) {
+  ASSERT_EQ(a.id, b.id);
+  for (std::size_t i = 0; i < a.id.size(); ++i) {
+    if (a.id[i] == skip) continue;
+    for (const auto f : {&Snapshot::x, &Snapshot::y, &Snapshot::z, &Snapshot::vx, &Snapshot::vy, &Snapshot::vz,
+                         &Snapshot::wx, &Snapshot::wy, &Snapshot::wz, &Snapshot::fx, &Snapshot::fy, &Snapshot::fz})
+      ASSERT_EQ((a.*f)[i], (b.*f)[i]) << "step " << step << ", particle " << a.id[i];
+  }
+}
+
 }  // namespace
 
 // The cell order puts the axis with the fewest cells fastest and the one with the most
@@ -616,11 +638,7 @@ TEST_P(HalfListThreads, EachThreadGetsAnEqualShareOfTheHalfListsWork) {
 // with a gap, and one listed within the skin but out of the bridge's reach.
 TEST(PairForces, TheVectorAndTheScalarTermGiveAPairTheSameBits) {
   if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
-  Config c = packing_config(false, 4e-6, 4e-6);
-  c.bridge.enabled = true;
-  c.fluid.medium = "air";   // bridged wherever in reach
-  c.material.rolling_friction = 2.5e-8;
-  c.wall.enabled = false;
+  Config c = bridged_config(false, 4e-6, 4e-6, false);
   const double R = 0.4e-6, r = 0.1e-6, z0 = 1e-6;
   Scene s;
   add(s, 2e-6, 2e-6, z0, 0.01, -0.02, 0.005, 2e4, -1e4, 3e4, R);   // the hub, id 0: first in its cell
@@ -654,13 +672,7 @@ TEST(PairForces, TheVectorAndTheScalarTermGiveAPairTheSameBits) {
   for (int step = 0; step < 40; ++step) {
     full.step();
     half.step();
-    const Snapshot a = full.snapshot(), b = half.snapshot();
-    ASSERT_EQ(a.id, b.id);
-    for (std::size_t i = 0; i < a.id.size(); ++i) {
-      for (const auto f : {&Snapshot::x, &Snapshot::y, &Snapshot::z, &Snapshot::vx, &Snapshot::vy, &Snapshot::vz,
-                           &Snapshot::wx, &Snapshot::wy, &Snapshot::wz, &Snapshot::fx, &Snapshot::fy, &Snapshot::fz})
-        ASSERT_EQ((a.*f)[i], (b.*f)[i]) << "step " << step << ", particle " << a.id[i];
-    }
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(full.snapshot(), half.snapshot(), step));
   }
   // The bridges pull the satellites in (about 60 nm in the 40 steps): each pair touches by the end.
   EXPECT_EQ(full.last_pair().contacts, 8);
@@ -675,11 +687,7 @@ TEST(PairForces, TheVectorAndTheScalarTermGiveAPairTheSameBits) {
 // an overlapping packing on the plate, with friction, rolling, damping and bridges in air.
 TEST(PairForces, TheOneRadiusTermGivesTheGeneralTermsBits) {
   if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
-  Config c = packing_config(true, 3e-6, 3e-6);
-  c.bridge.enabled = true;
-  c.fluid.medium = "air";   // bridged wherever in reach
-  c.material.rolling_friction = 2.5e-8;
-  c.wall.enabled = true;
+  Config c = bridged_config(true, 3e-6, 3e-6, true);
   c.neighbor.list = "half";
   const double R = 0.25e-6;
   Scene one = random_packing(150, 3e-6, 3e-6, 2.5e-6, 7, R, R, 0.5);
@@ -699,14 +707,7 @@ TEST(PairForces, TheOneRadiusTermGivesTheGeneralTermsBits) {
     }
     a.step();
     b.step();
-    const Snapshot sa = a.snapshot(), sb = b.snapshot();
-    ASSERT_EQ(sa.id, sb.id);
-    for (std::size_t i = 0; i < sa.id.size(); ++i) {
-      if (sa.id[i] == 150) continue;
-      for (const auto f : {&Snapshot::x, &Snapshot::y, &Snapshot::z, &Snapshot::vx, &Snapshot::vy, &Snapshot::vz,
-                           &Snapshot::wx, &Snapshot::wy, &Snapshot::wz, &Snapshot::fx, &Snapshot::fy, &Snapshot::fz})
-        ASSERT_EQ((sa.*f)[i], (sb.*f)[i]) << "step " << step << ", particle " << sa.id[i];
-    }
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.snapshot(), b.snapshot(), step, 150));
     ASSERT_EQ(a.last_pair().contacts, b.last_pair().contacts) << "step " << step;
     ASSERT_EQ(a.last_pair().max_overlap_ratio, b.last_pair().max_overlap_ratio) << "step " << step;
   }

@@ -3,6 +3,7 @@
 // Verlet and the orientation by Omelyan's quaternion scheme; place_constituents puts the
 // constituents where the body pose says.
 #include <cmath>
+#include <vector>
 #include "drag.hpp"
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
@@ -141,36 +142,85 @@ KickOut body_kick(Features f, BodyView b, StepParams s) {
   return out;
 }
 
+namespace {
+
+// What a body gives each of its constituents at placing: its spin w, the velocity v_b + h a its
+// prediction starts from, and the predicted spin under the step's start torque. The same
+// expressions for every constituent, so the same bits whether computed once a body or for
+// each constituent.
+struct BodyMotion {
+  Vec3 w, vu, wu;
+};
+
+DRYDEM_INLINE BodyMotion body_motion(const BodyView& b, Index k, const StepParams& s, bool grav, Real h) {
+  const Quat q = body_q(b, k);
+  const Vec3 L{b.lx[k], b.ly[k], b.lz[k]};
+  BodyMotion m;
+  m.w = rotate(q, omega_body(b, k, q, L));
+  const Vec3 a = body_accel(b, k, s, grav);
+  const Vec3 Lu{L.x + h * b.tx[k], L.y + h * b.ty[k], L.z + h * b.tz[k]};
+  m.vu = Vec3{b.vx[k], b.vy[k], b.vz[k]} + h * a;
+  m.wu = rotate(q, omega_body(b, k, q, Lu));
+  return m;
+}
+
+// Constituent i of body k placed by the body's pose and motion; returns its displacement^2
+// since the last build.
+DRYDEM_INLINE Real place_one(const ParticleView& p, const BodyView& b, Index i, BodyId k, const BodyMotion& m,
+                             const Box& box) {
+  const Quat q = body_q(b, k);
+  const Vec3 d = rotate(q, Vec3{p.ox[i], p.oy[i], p.oz[i]});
+  Real x = b.x[k] + d.x, y = b.y[k] + d.y;
+  if (box.periodic_x) x = wrap(x, box.lx);
+  if (box.periodic_y) y = wrap(y, box.ly);
+  p.x[i] = x; p.y[i] = y; p.z[i] = b.z[k] + d.z;
+  const Vec3 vb{b.vx[k], b.vy[k], b.vz[k]};
+  const Vec3 v = vb + cross(m.w, d);
+  p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
+  p.wx[i] = m.w.x; p.wy[i] = m.w.y; p.wz[i] = m.w.z;
+  // The prediction: a second half kick under the forces and torque of the step's start
+  // (the rolling stop left out: it acts on the spin, which the damping does not see).
+  const Vec3 u = m.vu + cross(m.wu, d);
+  p.ux[i] = u.x; p.uy[i] = u.y; p.uz[i] = u.z;
+  return displacement2(p, i, box);
+}
+
+}  // namespace
+
 Real place_constituents(Features f, ParticleView p, BodyView b, Box box, StepParams s) {
   const Index n = p.n;
   const Real h = Real(0.5) * s.dt;
   const bool grav = f.gravity;
   Real disp2 = 0;
+#if defined(DRYDEM_OFFLOAD)
+  // A device thread a particle: each computes its body's motion.
   DRYDEM_FOR_REDUCE((reduction(max : disp2)), (disp2), firstprivate(p, b, box, s))
   for (Index i = 0; i < n; ++i) {
     const BodyId k = p.body[i];
     if (k < 0) continue;
-    const Quat q = body_q(b, k);
-    const Vec3 L{b.lx[k], b.ly[k], b.lz[k]};
-    const Vec3 w = rotate(q, omega_body(b, k, q, L));
-    const Vec3 d = rotate(q, Vec3{p.ox[i], p.oy[i], p.oz[i]});
-    Real x = b.x[k] + d.x, y = b.y[k] + d.y;
-    if (box.periodic_x) x = wrap(x, box.lx);
-    if (box.periodic_y) y = wrap(y, box.ly);
-    p.x[i] = x; p.y[i] = y; p.z[i] = b.z[k] + d.z;
-    const Vec3 vb{b.vx[k], b.vy[k], b.vz[k]};
-    const Vec3 v = vb + cross(w, d);
-    p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
-    p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
-    // The prediction: a second half kick under the forces and torque of the step's start
-    // (the rolling stop left out: it acts on the spin, which the damping does not see).
-    const Vec3 a = body_accel(b, k, s, grav);
-    const Vec3 Lu{L.x + h * b.tx[k], L.y + h * b.ty[k], L.z + h * b.tz[k]};
-    const Vec3 u = (vb + h * a) + cross(rotate(q, omega_body(b, k, q, Lu)), d);
-    p.ux[i] = u.x; p.uy[i] = u.y; p.uz[i] = u.z;
-    const Real d2 = displacement2(p, i, box);
+    const Real d2 = place_one(p, b, i, k, body_motion(b, k, s, grav, h), box);
     disp2 = d2 > disp2 ? d2 : disp2;
   }
+#else
+  // The host computes each body's motion once (four of a constituent's five rotations and all
+  // its divisions), then places the constituents in the particles' order, each thread the
+  // share of them its integrator loops have.
+  std::vector<BodyMotion> motion(static_cast<std::size_t>(b.n));
+  BodyMotion* mo = motion.data();
+  const Index nb = b.n;
+#pragma omp parallel firstprivate(p, b, box, s, mo) reduction(max : disp2)
+  {
+#pragma omp for schedule(static)
+    for (Index k = 0; k < nb; ++k) mo[k] = body_motion(b, k, s, grav, h);
+#pragma omp for schedule(static)
+    for (Index i = 0; i < n; ++i) {
+      const BodyId k = p.body[i];
+      if (k < 0) continue;
+      const Real d2 = place_one(p, b, i, k, mo[k], box);
+      disp2 = d2 > disp2 ? d2 : disp2;
+    }
+  }
+#endif
   return disp2;
 }
 

@@ -151,6 +151,11 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   feat_.bodies = !sc.bodies.empty();
   store_.resize(n);
   double ztop = load_spheres(sc);
+  // Free spheres of one radius have one mass: the kicks take their drag once a viscosity.
+  if (nsph > 0 && std::all_of(sc.radius.begin(), sc.radius.begin() + nsph, [&](double R) { return R == sc.radius[0]; })) {
+    drag_r1_ = store_.radius[0];
+    drag_im1_ = store_.inv_mass[0];
+  }
   if (feat_.bodies) setup_bodies(sc, nsph);
   check_bodies_fit(sc);
   ztop = std::max(ztop, bodies_top(sc));
@@ -374,6 +379,8 @@ StepParams Engine::step_params() const {
   s.gx = Real(cfg_.gravity.gx); s.gy = Real(cfg_.gravity.gy); s.gz = Real(cfg_.gravity.gz);
   s.eta_wet = Real(cfg_.fluid.viscosity_water);
   s.eta_dry = Real(cfg_.fluid.viscosity_air);
+  s.drag_r1 = drag_r1_;
+  s.drag_im1 = drag_im1_;
   // Binder bonds at drying: what dried within this step lies at most this far above the front
   // (the front moved by front_speed dt, the particle by at most v_max dt).
   s.dry_window = Real(2 * ((cfg_.drying.enabled ? cfg_.drying.front_speed : 0.0) + double(kick_.v_max)) * dt_);

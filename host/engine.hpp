@@ -181,6 +181,7 @@ class Engine {
   HalfBuffers half_buffers_;   // a half list's per-thread force buffers (pair_forces)
   BodyStore bodies_;
   DeviceArray<Index> body_key_, body_count_, body_cursor_;
+  Real drag_r1_ = -1, drag_im1_ = 0;   // free spheres of one radius, and their inverse mass (StepParams)
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)
   CellList cells_;
   DeviceArray<Index> block_sums_;   // the body map's scan scratch

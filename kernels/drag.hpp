@@ -21,6 +21,13 @@ inline T stokes_coefficient(T eta, T R) { return T(6) * T(kPi) * eta * R; }
 // The carrier's viscosity at height z: air above the drying front, water below.
 inline Real fluid_viscosity(Real z, Real front_z, Real eta_dry, Real eta_wet) { return z > front_z ? eta_dry : eta_wet; }
 
+// One velocity component after a kick of length h under drag rate gamma, with e = e^(-gamma h)
+// and one_minus_e = 1 - e^(-gamma h) given (drag_kick computes them).
+inline Real drag_kick_with(Real v, Real a, Real gamma, Real e, Real one_minus_e, Real h) {
+  if (gamma <= Real(0)) return v + h * a;
+  return v * e + (a / gamma) * one_minus_e;
+}
+
 // One velocity component after a kick of length h under drag rate 1/tau = gamma.
 inline Real drag_kick(Real v, Real a, Real gamma, Real h) {
   if (gamma <= Real(0)) return v + h * a;

@@ -19,25 +19,49 @@
 namespace drydem {
 namespace {
 
+// The drag of free spheres of one radius (StepParams::drag_r1): its rate and exponentials in
+// water ([0]) and in air ([1]), as half_kick computes them for a sphere.
+struct DragOne {
+  Real gamma[2], e[2], one_minus_e[2];
+};
+
+inline DragOne drag_one(const StepParams& s, Real h) {
+  DragOne d;
+  for (int k = 0; k < 2; ++k) {
+    d.gamma[k] = stokes_coefficient(k == 1 ? s.eta_dry : s.eta_wet, s.drag_r1) * s.drag_im1;
+    d.e[k] = exp_nonpositive(-d.gamma[k] * h);
+    d.one_minus_e[k] = -expm1_nonpositive(-d.gamma[k] * h);
+  }
+  return d;
+}
+
 // Half kick of particle i by h: v from forces (drag exact), w from torques then rolling stop.
-// With `predict`, also u: a second half kick of the new v under the same forces.
+// With `predict`, also u: a second half kick of the new v under the same forces. kOne: a free
+// sphere of the scene's one radius, whose drag is dc's.
+template <bool kOne = false>
 DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s, bool gravity,
-                      bool drag, bool rolling, Real h, bool predict = false) {
+                      bool drag, bool rolling, Real h, bool predict = false, const DragOne& dc = DragOne{}) {
   const Real im = p.inv_mass[i];
   Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
   if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
-  Real gamma = 0;
-  if (drag) {
+  Real gamma = 0, e = 1, ome = 0;
+  if (drag && kOne) {
+    const int k = p.z[i] > s.front_z ? 1 : 0;   // fluid_viscosity's test
+    gamma = dc.gamma[k];
+    e = dc.e[k];
+    ome = dc.one_minus_e[k];
+  } else if (drag) {
     gamma = stokes_coefficient(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i]) * im;
   }
-  const Real vx = drag_kick(p.vx[i], ax, gamma, h);
-  const Real vy = drag_kick(p.vy[i], ay, gamma, h);
-  const Real vz = drag_kick(p.vz[i], az, gamma, h);
+  const auto dk = [&](Real v, Real a) { return kOne ? drag_kick_with(v, a, gamma, e, ome, h) : drag_kick(v, a, gamma, h); };
+  const Real vx = dk(p.vx[i], ax);
+  const Real vy = dk(p.vy[i], ay);
+  const Real vz = dk(p.vz[i], az);
   p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
   if (predict) {
-    p.ux[i] = drag_kick(vx, ax, gamma, h);
-    p.uy[i] = drag_kick(vy, ay, gamma, h);
-    p.uz[i] = drag_kick(vz, az, gamma, h);
+    p.ux[i] = dk(vx, ax);
+    p.uy[i] = dk(vy, ay);
+    p.uz[i] = dk(vz, az);
   }
   const Real iI = p.inv_inertia[i];
   Real wx = p.wx[i] + h * p.tx[i] * iI, wy = p.wy[i] + h * p.ty[i] * iI, wz = p.wz[i] + h * p.tz[i] * iI;
@@ -59,11 +83,12 @@ DRYDEM_INLINE bool state_finite(const ParticleView& p, Index i, Real a2, Real v2
 // only the kinetic-energy sum adds in another order (as it does with another thread count).
 // Without an early return for constituents, as kick_one below: a float build's vectorizer
 // takes the max only where every particle gives it a value (a constituent gives 0).
+template <bool kOne = false>
 DRYDEM_INLINE void kick_drift_one(const ParticleView& p, Index i, const Box& box, const StepParams& s, bool grav,
-                                  bool drag, bool roll, Real h, RealKey& disp2) {
+                                  bool drag, bool roll, Real h, RealKey& disp2, const DragOne& dc = DragOne{}) {
   const bool free = p.body[i] < 0;   // platelet constituents follow their body
   if (free) {
-    half_kick(p, i, s, grav, drag, roll, h, true);
+    half_kick<kOne>(p, i, s, grav, drag, roll, h, true, dc);
     const Real dt = s.dt;
     Real x = p.x[i] + dt * p.vx[i], y = p.y[i] + dt * p.vy[i];
     if (box.periodic_x) x = wrap(x, box.lx);
@@ -77,10 +102,11 @@ DRYDEM_INLINE void kick_drift_one(const ParticleView& p, Index i, const Box& box
 
 // Written without an early return for constituents: the vectorizer takes a floating-point sum
 // only where every particle adds to it (a constituent adds 0).
+template <bool kOne = false>
 DRYDEM_INLINE void kick_one(const ParticleView& p, Index i, const StepParams& s, bool grav, bool drag, bool roll,
-                            Real h, RealKey& amax2, RealKey& vmax2, Real& ke, Index& bad) {
+                            Real h, RealKey& amax2, RealKey& vmax2, Real& ke, Index& bad, const DragOne& dc = DragOne{}) {
   const bool free = p.body[i] < 0;   // constituents follow their body
-  if (free) half_kick(p, i, s, grav, drag, roll, h);
+  if (free) half_kick<kOne>(p, i, s, grav, drag, roll, h, false, dc);
   const Real im = p.inv_mass[i];
   Real ax = p.fx[i] * im, ay = p.fy[i] * im, az = p.fz[i] * im;
   if (grav) { ax += s.gx; ay += s.gy; az += s.gz; }
@@ -102,7 +128,11 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   const Real h = Real(0.5) * s.dt;
   const bool grav = f.gravity, roll = f.rolling;
   RealKey disp2 = 0;
-  if (f.drag) {
+  if (f.drag && s.drag_r1 > Real(0)) {
+    const DragOne dc = drag_one(s, h);
+    DRYDEM_FOR_REDUCE_SIMD((reduction(max : disp2)), (disp2), firstprivate(p, s, box, dc))
+    for (Index i = 0; i < n; ++i) kick_drift_one<true>(p, i, box, s, grav, true, roll, h, disp2, dc);
+  } else if (f.drag) {
     DRYDEM_FOR_REDUCE_SIMD((reduction(max : disp2)), (disp2), firstprivate(p, s, box))
     for (Index i = 0; i < n; ++i) kick_drift_one(p, i, box, s, grav, true, roll, h, disp2);
   } else {
@@ -132,7 +162,12 @@ KickOut kick(Features f, ParticleView p, StepParams s) {
   RealKey amax2 = 0, vmax2 = 0;
   Real ke = 0;
   Index bad = 0;
-  if (f.drag) {
+  if (f.drag && s.drag_r1 > Real(0)) {
+    const DragOne dc = drag_one(s, h);
+    DRYDEM_FOR_REDUCE_SIMD((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
+                           firstprivate(p, s, dc))
+    for (Index i = 0; i < n; ++i) kick_one<true>(p, i, s, grav, true, roll, h, amax2, vmax2, ke, bad, dc);
+  } else if (f.drag) {
     DRYDEM_FOR_REDUCE_SIMD((reduction(max : amax2, vmax2) reduction(+ : ke, bad)), (amax2, vmax2, ke, bad),
                            firstprivate(p, s))
     for (Index i = 0; i < n; ++i) kick_one(p, i, s, grav, true, roll, h, amax2, vmax2, ke, bad);

@@ -681,38 +681,43 @@ TEST(PairForces, TheVectorAndTheScalarTermGiveAPairTheSameBits) {
 
 // A scene of one radius runs the half list's vector loop with the scene's radius, effective
 // radius and bridge constants (ContactParams::r1) and the largest overlap ratio from the largest
-// overlap; the same scene with one far particle a little smaller runs the general term. Every
-// other particle is the same in both and the far one pairs with nothing, so for 60 steps and a
-// rebuild every state, the contact count and the largest overlap ratio are the same to the bit:
-// an overlapping packing on the plate, with friction, rolling, damping and bridges in air.
+// overlap, and the kicks take the drag once a viscosity (StepParams::drag_r1); the same scene
+// with one far particle a little smaller runs the general terms. Every other particle is the
+// same in both and the far one pairs with nothing, so for 60 steps and a rebuild every state,
+// the contact count and the largest overlap ratio are the same to the bit: an overlapping
+// packing on the plate, with friction, rolling, damping and drag, in air (bridged) and in water.
 TEST(PairForces, TheOneRadiusTermGivesTheGeneralTermsBits) {
   if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
-  Config c = bridged_config(true, 3e-6, 3e-6, true);
-  c.neighbor.list = "half";
-  const double R = 0.25e-6;
-  Scene one = random_packing(150, 3e-6, 3e-6, 2.5e-6, 7, R, R, 0.5);
-  add(one, 1.5e-6, 1.5e-6, 4.5e-6, 0, 0, 0, 0, 0, 0, R);   // far from the packing: the odd one
-  add(one, 0.3e-6, 0.3e-6, 6.5e-6, 0, 0, 0, 0, 0, 0, R);   // the highest, in both
-  Scene general = one;
-  general.radius[150] = 0.9 * R;
-  Engine a(c, one), b(c, general);
-  ASSERT_EQ(a.contact().r1, Real(R));
-  ASSERT_LT(b.contact().r1, 0);
-  ASSERT_GT(a.last_pair().contacts, 100) << "the packing must overlap";
-  ASSERT_GT(a.last_pair().max_overlap_ratio, 0.05);
-  for (int step = 0; step < 60; ++step) {
-    if (step == 30) {
-      a.rebuild();
-      b.rebuild();
+  for (const char* medium : {"air", "water"}) {
+    Config c = bridged_config(true, 3e-6, 3e-6, true);
+    c.fluid.medium = medium;
+    c.fluid.drag = true;
+    c.neighbor.list = "half";
+    const double R = 0.25e-6;
+    Scene one = random_packing(150, 3e-6, 3e-6, 2.5e-6, 7, R, R, 0.5);
+    add(one, 1.5e-6, 1.5e-6, 4.5e-6, 0, 0, 0, 0, 0, 0, R);   // far from the packing: the odd one
+    add(one, 0.3e-6, 0.3e-6, 6.5e-6, 0, 0, 0, 0, 0, 0, R);   // the highest, in both
+    Scene general = one;
+    general.radius[150] = 0.9 * R;
+    Engine a(c, one), b(c, general);
+    ASSERT_EQ(a.contact().r1, Real(R));
+    ASSERT_LT(b.contact().r1, 0);
+    ASSERT_GT(a.last_pair().contacts, 100) << "the packing must overlap";
+    ASSERT_GT(a.last_pair().max_overlap_ratio, 0.05);
+    for (int step = 0; step < 60; ++step) {
+      if (step == 30) {
+        a.rebuild();
+        b.rebuild();
+      }
+      a.step();
+      b.step();
+      ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.snapshot(), b.snapshot(), step, 150)) << medium;
+      ASSERT_EQ(a.last_pair().contacts, b.last_pair().contacts) << medium << ", step " << step;
+      ASSERT_EQ(a.last_pair().max_overlap_ratio, b.last_pair().max_overlap_ratio) << medium << ", step " << step;
     }
-    a.step();
-    b.step();
-    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.snapshot(), b.snapshot(), step, 150));
-    ASSERT_EQ(a.last_pair().contacts, b.last_pair().contacts) << "step " << step;
-    ASSERT_EQ(a.last_pair().max_overlap_ratio, b.last_pair().max_overlap_ratio) << "step " << step;
+    const Snapshot s = a.snapshot();
+    EXPECT_EQ(s.fx[150] + s.fy[150], 0.0) << "the odd one pairs with nothing";
   }
-  const Snapshot s = a.snapshot();
-  EXPECT_EQ(s.fx[150] + s.fy[150], 0.0) << "the odd one pairs with nothing";
 }
 
 // The largest overlap ratio the force pass reports (it divides only where a ratio may beat the

@@ -64,6 +64,9 @@ struct StepParams {
   Real gx = 0, gy = 0, gz = 0;  // gravity, m/s^2
   Real eta_wet = 0;       // drag viscosity below the front, Pa s
   Real eta_dry = 0;       // drag viscosity above the front, Pa s
+  // Free spheres of one radius (drag_r1 > 0; -1 otherwise) and so one inverse mass: the kicks
+  // take the drag's rate and exponentials once a viscosity, not once a sphere (the same bits).
+  Real drag_r1 = -1, drag_im1 = 0;
   // Binder bonds at drying: a particle less than this above the front dried within the step
   // (2 (front speed + fastest particle) dt; unbounded in the evaluation of the start state,
   // whose dried pairs bond), m.

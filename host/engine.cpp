@@ -152,7 +152,8 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
   store_.resize(n);
   double ztop = load_spheres(sc);
   // Free spheres of one radius have one mass: the kicks take their drag once a viscosity.
-  if (nsph > 0 && std::all_of(sc.radius.begin(), sc.radius.begin() + nsph, [&](double R) { return R == sc.radius[0]; })) {
+  // rmin_ and rmax_ are the free spheres' here; the bodies' constituents join them below.
+  if (nsph > 0 && rmin_ == rmax_) {
     drag_r1_ = store_.radius[0];
     drag_im1_ = store_.inv_mass[0];
   }

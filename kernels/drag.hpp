@@ -18,8 +18,16 @@ namespace drydem {
 template <class T>
 inline T stokes_coefficient(T eta, T R) { return T(6) * T(kPi) * eta * R; }
 
+// Whether height z is above the drying front, in air (else in water).
+inline bool above_front(Real z, Real front_z) { return z > front_z; }
+
 // The carrier's viscosity at height z: air above the drying front, water below.
-inline Real fluid_viscosity(Real z, Real front_z, Real eta_dry, Real eta_wet) { return z > front_z ? eta_dry : eta_wet; }
+inline Real fluid_viscosity(Real z, Real front_z, Real eta_dry, Real eta_wet) {
+  return above_front(z, front_z) ? eta_dry : eta_wet;
+}
+
+// A free sphere's drag rate 1/tau = 6 pi eta R / m, with its inverse mass im.
+inline Real drag_rate(Real eta, Real R, Real im) { return stokes_coefficient(eta, R) * im; }
 
 // One velocity component after a kick of length h under drag rate gamma, with e = e^(-gamma h)
 // and one_minus_e = 1 - e^(-gamma h) given (drag_kick computes them).
@@ -35,7 +43,7 @@ inline Real drag_kick(Real v, Real a, Real gamma, Real h) {
   // Inline (exp_nonpositive.hpp): the kick loops stay vectors with drag.
   const Real e = exp_nonpositive(-gamma * h);
   const Real one_minus_e = -expm1_nonpositive(-gamma * h);
-  return v * e + (a / gamma) * one_minus_e;
+  return drag_kick_with(v, a, gamma, e, one_minus_e, h);
 }
 
 }  // namespace drydem

@@ -28,7 +28,7 @@ struct DragOne {
 inline DragOne drag_one(const StepParams& s, Real h) {
   DragOne d;
   for (int k = 0; k < 2; ++k) {
-    d.gamma[k] = stokes_coefficient(k == 1 ? s.eta_dry : s.eta_wet, s.drag_r1) * s.drag_im1;
+    d.gamma[k] = drag_rate(k == 1 ? s.eta_dry : s.eta_wet, s.drag_r1, s.drag_im1);
     d.e[k] = exp_nonpositive(-d.gamma[k] * h);
     d.one_minus_e[k] = -expm1_nonpositive(-d.gamma[k] * h);
   }
@@ -46,12 +46,12 @@ DRYDEM_INLINE void half_kick(const ParticleView& p, Index i, const StepParams& s
   if (gravity) { ax += s.gx; ay += s.gy; az += s.gz; }
   Real gamma = 0, e = 1, ome = 0;
   if (drag && kOne) {
-    const int k = p.z[i] > s.front_z ? 1 : 0;   // fluid_viscosity's test
+    const int k = above_front(p.z[i], s.front_z) ? 1 : 0;
     gamma = dc.gamma[k];
     e = dc.e[k];
     ome = dc.one_minus_e[k];
   } else if (drag) {
-    gamma = stokes_coefficient(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i]) * im;
+    gamma = drag_rate(fluid_viscosity(p.z[i], s.front_z, s.eta_dry, s.eta_wet), p.radius[i], im);
   }
   const auto dk = [&](Real v, Real a) { return kOne ? drag_kick_with(v, a, gamma, e, ome, h) : drag_kick(v, a, gamma, h); };
   const Real vx = dk(p.vx[i], ax);

@@ -2,6 +2,7 @@
 // history from the previous list by neighbour identity.
 #include <omp.h>
 #include <cmath>
+#include <vector>
 #include "drydem/offload.hpp"
 #include "drydem/vec3.hpp"
 #include "kernels.hpp"
@@ -25,15 +26,17 @@ inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= 
 // searched, every pair in reach listed (once, at the smaller index, in a half list). Returns
 // the count, which may exceed max_nb (only max_nb are written: the host builds again with
 // more slots).
+template <bool kGroups>
 DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
                               const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
-                              Index first, Index stride) {
+                              Index first, Index stride, Index* group, Index* tmp) {
   const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
   const BodyId bi = p.body[i];
   p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
   Index cx, cy, cz;
   cell_coords(g, xi, yi, zi, cx, cy, cz);
   Index cnt = 0;
+  const Index max_nb = nl.max_nb;      // a local: the slots' stores (Index) may alias nl's field
   for (Index oz = -1; oz <= 1; ++oz) {
     const Index z = cz + oz;
     if (z < 0 || z >= g.nz) continue;
@@ -54,17 +57,44 @@ DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const In
           const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
           const Real dz = zi - p.z[j];
           const Real ztop = zi > p.z[j] ? zi : p.z[j];
-          const Real rc = Ri + p.radius[j] + skin + (ztop + skin >= extra_above ? extra_cut : Real(0));
+          const Real sum = Ri + p.radius[j];
+          const Real reach = sum + (ztop + skin >= extra_above ? extra_cut : Real(0));
+          const Real rc = reach + skin;
+          const Real d2 = dx * dx + dy * dy + dz * dz;
           // Every candidate is written to the next slot, which advances only past one in
           // reach: no branch on a test that passes for about one candidate in four (the
           // branch on a free slot is taken until an overflow, which the host answers by
           // building again with more slots).
-          const Index accept = Index(dx * dx + dy * dy + dz * dz < rc * rc);
-          if (cnt < nl.max_nb) nl.nbr[first + cnt * stride] = j;
-          cnt += accept;
+          const Index accept = Index(d2 < rc * rc);
+          if (kGroups) {
+            // With its group: 0 touching, 1 in the reach of a bridge or bond, 2 in the skin.
+            const Index code = 2 - Index(d2 < sum * sum) - Index(d2 < reach * reach);
+            if (cnt < max_nb) {
+              nl.nbr[first + cnt] = j;
+              group[cnt] = code;
+            }
+            cnt += accept;
+          } else {
+            if (cnt < max_nb) nl.nbr[first + cnt * stride] = j;
+            cnt += accept;
+          }
         }
       }
     }
+  }
+  if (kGroups) {
+    // The touching pairs first, then those in reach, then those in the skin: the pair pass's
+    // vector loop takes a row's first pairs in whole vectors, mostly contacts, and its scalar
+    // remainder the rest, whose branches (contact terms or not, bridge or nothing) then run in
+    // an order a predictor learns. A counting sort, without branches on the groups.
+    const Index m = cnt < max_nb ? cnt : max_nb;
+    Index at[3] = {0, 0, 0};
+    for (Index k = 0; k < m; ++k) {
+      at[1] += Index(group[k] == 0);
+      at[2] += Index(group[k] <= 1);
+    }
+    for (Index k = 0; k < m; ++k) tmp[at[group[k]]++] = nl.nbr[first + k];
+    for (Index k = 0; k < m; ++k) nl.nbr[first + k] = tmp[k];
   }
   return cnt;
 }
@@ -80,7 +110,7 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
 #if defined(DRYDEM_OFFLOAD)
   DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, g, box, cell_start, nl))
   for (Index i = 0; i < n; ++i) {
-    const Index cnt = build_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, i, n);
+    const Index cnt = build_row<false>(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, i, n, nullptr, nullptr);
     nl.count[i] = cnt;
     maxc = cnt > maxc ? cnt : maxc;
   }
@@ -96,8 +126,10 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);
     Index next = lo * nl.max_nb;
+    std::vector<Index> group(static_cast<std::size_t>(nl.max_nb));   // build_row's scratch
+    std::vector<Index> tmp(static_cast<std::size_t>(nl.max_nb));
     for (Index i = lo; i < hi; ++i) {
-      const Index cnt = build_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, next, 1);
+      const Index cnt = build_row<true>(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, next, 1, group.data(), tmp.data());
       nl.row[i] = next;
       nl.count[i] = cnt;
       next += cnt < nl.max_nb ? cnt : nl.max_nb;

@@ -549,6 +549,51 @@ TEST(NeighborList, TheHostPacksItsRowsAndNoTwoShareASlot) {
   }
 }
 
+// A host's row lists its pairs in three groups, by the positions at the build: those touching
+// (d < R_i + R_j), those in the bridges' reach (d < R_i + R_j + d_rupt), then those in the skin.
+// The pair pass's vector loop takes a row's first whole vectors, mostly contacts, and its
+// branching scalar remainder the rest, in an order its branches predict. The list is the same
+// set of pairs as before (brute force), and each group is well filled.
+TEST(NeighborList, AHostRowListsItsTouchingPairsFirstThenThoseInReachThenThoseInTheSkin) {
+  if (kOffload) GTEST_SKIP() << "a device's row is built as the cells are searched";
+  for (const char* kind : {"full", "half"}) {
+    if (std::string(kind) == "half" && !half_list_supported()) continue;
+    Config c = bridged_config(true, 4e-6, 4e-6, false);
+    c.neighbor.list = kind;
+    c.neighbor.skin = 1e-7;
+    Engine e(c, random_packing(1200, 4e-6, 4e-6, 3e-6, 8));   // radii 0.2 to 0.3 um, overlapping
+    for (int step = 0; step < 10; ++step) e.step();
+    e.rebuild();
+    const double extra = e.cutoff_extra();
+    ASSERT_GT(extra, 0);
+    auto& st = e.store();
+    auto& nl = e.neighbors();
+    st.x0.pull(); st.y0.pull(); st.z0.pull(); st.radius.pull();
+    nl.nbr.pull(); nl.count.pull();
+    long long in_group[3] = {0, 0, 0}, rows_with_two = 0;
+    for (Index i = 0; i < e.size(); ++i) {
+      int last = 0;
+      std::set<int> seen;
+      for (Index k = 0; k < nl.listed(i); ++k) {
+        const Index j = nl.nbr[nl.slot(i, k)];
+        const double dx = min_image(double(st.x0[i]) - st.x0[j], c.box.lx, true);
+        const double dy = min_image(double(st.y0[i]) - st.y0[j], c.box.ly, true);
+        const double dz = double(st.z0[i]) - st.z0[j];
+        const double d = std::sqrt(dx * dx + dy * dy + dz * dz), sum = double(st.radius[i]) + st.radius[j];
+        const int g = d < sum ? 0 : d < sum + extra ? 1 : 2;
+        ASSERT_GE(g, last) << kind << ": particle " << i << ", slot " << k << " (group " << g << " after " << last << ")";
+        last = g;
+        ++in_group[g];
+        seen.insert(g);
+      }
+      rows_with_two += seen.size() >= 2;
+    }
+    for (int g = 0; g < 3; ++g) EXPECT_GT(in_group[g], e.size()) << kind << ": group " << g;
+    EXPECT_GT(rows_with_two, e.size() * 9 / 10) << kind;
+    expect_same(listed_pairs(e), brute_force(e));
+  }
+}
+
 // At every thread count: a thread's reactions land in its own run, the blocks past it and across
 // the periodic wrap, and the pass that sums the buffers reads only the blocks each thread marked
 // (1,500 particles: 3 blocks of 512, so 3 and 4 threads add to blocks they do not own).

@@ -166,7 +166,7 @@ Engine::Engine(const Config& config, const Scene& sc) : cfg_(config) {
     cp_.r1 = R;
     cp_.reff1 = R * R / (R + R);   // as pair_term computes a.R * Rj / (a.R + Rj)
     cp_.bridge_kR1 = bridge_prefactor(cp_.kappa, R, R);
-    cp_.bridge_lambda1 = bridge_lambda(R, R, cp_.bridge_volume);
+    cp_.bridge_inv_lambda1 = bridge_inv_lambda(R, R, cp_.bridge_volume);
   }
   check_derived(sc);
   extra_cut_ = neighbor_extra_cutoff(cfg_, rmax_);

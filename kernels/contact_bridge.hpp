@@ -20,20 +20,23 @@ inline Real bridge_lambda(Real Ri, Real Rj, Real Vb) {
   return Real(0.9) * std::sqrt(Vb * (Ri + Rj) / (Real(2) * r * (Ri * Rj)));
 }
 
+// 1 / lambda: the pair term multiplies by it (a division fewer a pair where it is the scene's).
+inline Real bridge_inv_lambda(Real Ri, Real Rj, Real Vb) { return Real(1) / bridge_lambda(Ri, Rj, Vb); }
+
 // The pair's prefactor kR = kappa sqrt(R_i R_j): the force at contact.
 inline Real bridge_prefactor(Real kappa, Real Ri, Real Rj) { return kappa * std::sqrt(Ri * Rj); }
 
 // Signed normal force on i along n (negative: attraction).
-// The same with the pair's prefactor kR and decay length lambda given.
-inline Real bridge_force_of(Real kR, Real lambda, Real delta, Real d_rupt) {
+// The same with the pair's prefactor kR and the inverse of its decay length given.
+inline Real bridge_force_of(Real kR, Real inv_lambda, Real delta, Real d_rupt) {
   if (delta > d_rupt) return Real(0);
   if (delta < Real(0)) return -kR;
-  return -kR * exp_nonpositive(-delta / lambda);   // inline: no call in the pair loop
+  return -kR * exp_nonpositive(-delta * inv_lambda);   // inline: no call in the pair loop
 }
 
 inline Real bridge_force(Real kappa, Real Ri, Real Rj, Real delta, Real Vb, Real d_rupt) {
   if (delta > d_rupt) return Real(0);
-  return bridge_force_of(bridge_prefactor(kappa, Ri, Rj), bridge_lambda(Ri, Rj, Vb), delta, d_rupt);
+  return bridge_force_of(bridge_prefactor(kappa, Ri, Rj), bridge_inv_lambda(Ri, Rj, Vb), delta, d_rupt);
 }
 
 }  // namespace drydem

@@ -239,8 +239,8 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
     if (kVector || active) {
       const bool one_radius = kOne || (a.R == c.r1 && Rj == c.r1);
       const Real kR = one_radius ? c.bridge_kR1 : bridge_prefactor(c.kappa, a.R, Rj);
-      const Real lambda = one_radius ? c.bridge_lambda1 : bridge_lambda(a.R, Rj, c.bridge_volume);
-      const Real fb = bridge_force_of(kR, lambda, delta, c.d_rupt);
+      const Real inv_lambda = one_radius ? c.bridge_inv_lambda1 : bridge_inv_lambda(a.R, Rj, c.bridge_volume);
+      const Real fb = bridge_force_of(kR, inv_lambda, delta, c.d_rupt);
       fn_total += active ? fb : Real(0);
     }
   }

@@ -193,14 +193,14 @@ TEST(LiquidBridge, RichefeuLawAgainstSeparation) {
 }
 
 // A one-radius scene's pairs take the prefactor and decay length the engine computed once
-// (ContactParams::bridge_kR1, bridge_lambda1): the force is the law's to the bit, at contact,
+// (ContactParams::bridge_kR1, bridge_inv_lambda1): the force is the law's to the bit, at contact,
 // across the range and beyond the rupture distance.
 TEST(LiquidBridge, OneRadiusConstantsGiveTheLawsForceToTheBit) {
   const Real R = Real(0.25e-6), Vb = Real(1e-20), kappa = Real(2 * M_PI * 0.072), drupt = Real(std::cbrt(1e-20));
-  const Real kR = kappa * std::sqrt(R * R), lambda = bridge_lambda(R, R, Vb);
+  const Real kR = kappa * std::sqrt(R * R), inv_lambda = bridge_inv_lambda(R, R, Vb);
   for (double f : {-0.3, 0.0, 1e-6, 0.1, 0.37, 0.5, 0.9, 1.0, 1.001, 2.0}) {
     const Real d = Real(f) * drupt;
-    EXPECT_EQ(bridge_force_of(kR, lambda, d, drupt), bridge_force(kappa, R, R, d, Vb, drupt)) << f;
+    EXPECT_EQ(bridge_force_of(kR, inv_lambda, d, drupt), bridge_force(kappa, R, R, d, Vb, drupt)) << f;
   }
 }
 

@@ -42,10 +42,10 @@ struct ContactParams {
   bool bridge_needs_contact = false;  // bridge forms at contact, ruptures beyond d_rupt
   bool bridge_one_dried = false;      // a bridge needs one dried particle (else both)
   // A scene of one radius, r1 (-1 otherwise; the engine sets it): its pairs' effective radius
-  // r1 r1 / (r1 + r1), and the bridge's prefactor kappa R and decay length, as the general
+  // r1 r1 / (r1 + r1), and the bridge's prefactor kappa R and inverse decay length, as the general
   // path computes them, so such a pair skips two roots and four divisions (the values are the
   // same to the bit). Only a scene whose every particle has radius r1 may set it.
-  Real r1 = -1, reff1 = 0, bridge_kR1 = 0, bridge_lambda1 = 0;
+  Real r1 = -1, reff1 = 0, bridge_kR1 = 0, bridge_inv_lambda1 = 0;
   BinderParams binder;
   // Beyond R_i + R_j + pair_reach a pair that holds no bond exerts nothing: the bridge's
   // d_rupt, or the binder's reach where that is larger, m.

@@ -1,6 +1,9 @@
 // cell_sort: particles binned into cells in three named passes (count, exclusive scan,
 // scatter), then each cell's slots sorted by particle id so the order is deterministic.
+#include <omp.h>
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include "drydem/offload.hpp"
 #include "kernels.hpp"
 
@@ -39,9 +42,65 @@ void exclusive_scan(const Index* in, Index* out, Index n, Index* bs, Index nb) {
   }
 }
 
-void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
-              Index* cursor, Index* order, Index* bs, Index nb, Index nsorted) {
-  if (nsorted < 0 || nsorted > nbins) nsorted = nbins;
+#if !defined(DRYDEM_OFFLOAD)
+namespace {
+
+// The host's count and scatter, where each thread's histogram fits (a few entries a particle):
+// each thread counts its own run of entries into its own histogram, then scatters them in order
+// from its own offsets in each bin. No atomics: with few bins, as the bodies' sort has (the free
+// spheres all in one), every thread would increment the same counters (the demo's member sort
+// took 0.76 s on 2 threads against 0.15 s on 1). The order inside a bin is the entries' (stable).
+bool host_count_scatter(const Index* key, Index n, Index nbins, Index* count, Index* start, Index* order) {
+  const int T = omp_get_max_threads();
+  if (static_cast<long long>(nbins) * T > std::max<long long>(4LL * n, 1LL << 16)) return false;
+  std::vector<Index> hist(static_cast<std::size_t>(nbins) * T, 0);   // hist[t * nbins + c]
+  std::vector<Index> part(static_cast<std::size_t>(T) + 1, 0);        // each thread's bins' entries
+#pragma omp parallel
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const Index lo = Index(static_cast<long long>(n) * t / nt), hi = Index(static_cast<long long>(n) * (t + 1) / nt);
+    Index* h = hist.data() + static_cast<std::size_t>(nbins) * t;
+    for (Index i = lo; i < hi; ++i) ++h[key[i]];
+#pragma omp barrier
+    // Thread t's bins: each bin's threads' offsets in it (exclusive, in thread order) and its count.
+    const Index blo = Index(static_cast<long long>(nbins) * t / nt);
+    const Index bhi = Index(static_cast<long long>(nbins) * (t + 1) / nt);
+    Index block = 0;
+    for (Index c = blo; c < bhi; ++c) {
+      Index s = 0;
+      for (int u = 0; u < nt; ++u) {
+        Index& v = hist[static_cast<std::size_t>(nbins) * u + c];
+        const Index x = v;
+        v = s;
+        s += x;
+      }
+      count[c] = s;
+      block += s;
+    }
+    part[static_cast<std::size_t>(t) + 1] = block;
+#pragma omp barrier
+    Index base = 0;
+    for (int u = 0; u <= t; ++u) base += part[static_cast<std::size_t>(u)];
+    for (Index c = blo; c < bhi; ++c) {
+      start[c] = base;
+      base += count[c];
+    }
+    if (t == nt - 1) start[nbins] = base;
+#pragma omp barrier
+    for (Index i = lo; i < hi; ++i) {
+      const Index c = key[i];
+      order[start[c] + h[c]++] = i;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+#endif
+
+// The device's (and a host's with many bins): atomic counts, a scan, atomic cursors.
+static void atomic_count_scatter(const Index* key, Index n, Index nbins, Index* count, Index* start, Index* cursor,
+                          Index* order, Index* bs, Index nb) {
   DRYDEM_FOR(firstprivate(count))
   for (Index c = 0; c < nbins; ++c) count[c] = 0;
   // count
@@ -61,7 +120,11 @@ void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Inde
     pos = cursor[key[i]]++;
     order[pos] = i;
   }
-  // order: insertion sort of each bin by id (bins hold tens to hundreds of entries)
+}
+
+// Each of the first nsorted bins in id order: an insertion sort (bins hold tens to hundreds of
+// entries), so the order does not depend on the scatter's timing.
+static void sort_bins_by_id(const ParticleId* id, Index nsorted, const Index* start, Index* order) {
   DRYDEM_FOR(firstprivate(id, start, order))
   for (Index c = 0; c < nsorted; ++c) {
     const Index lo = start[c], hi = start[c + 1];
@@ -76,6 +139,16 @@ void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Inde
       order[b + 1] = v;
     }
   }
+}
+
+void bin_sort(const Index* key, const ParticleId* id, Index n, Index nbins, Index* count, Index* start,
+              Index* cursor, Index* order, Index* bs, Index nb, Index nsorted) {
+  if (nsorted < 0 || nsorted > nbins) nsorted = nbins;
+#if !defined(DRYDEM_OFFLOAD)
+  if (!host_count_scatter(key, n, nbins, count, start, order))
+#endif
+    atomic_count_scatter(key, n, nbins, count, start, cursor, order, bs, nb);
+  sort_bins_by_id(id, nsorted, start, order);
 }
 
 void cell_sort(ParticleView p, CellListView cl) {

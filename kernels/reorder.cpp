@@ -5,16 +5,20 @@
 
 namespace drydem {
 
+// A gather is a load and a store a particle: shared out from this many particles on (the demo's
+// 33 gathers a rebuild, 3,110 particles, took 0.29 s in all on 2 threads and 0.12 s on 1).
+[[maybe_unused]] constexpr Index kTeamMinGather = 16384;   // unread where a device runs them
+
 void gather_real(const Real* src, Real* dst, const Index* perm, Index n) {
-  DRYDEM_FOR(firstprivate(src, dst, perm))
+  DRYDEM_FOR_IF(n >= kTeamMinGather, firstprivate(src, dst, perm))
   for (Index i = 0; i < n; ++i) dst[i] = src[perm[i]];
 }
 void gather_index(const Index* src, Index* dst, const Index* perm, Index n) {
-  DRYDEM_FOR(firstprivate(src, dst, perm))
+  DRYDEM_FOR_IF(n >= kTeamMinGather, firstprivate(src, dst, perm))
   for (Index i = 0; i < n; ++i) dst[i] = src[perm[i]];
 }
 void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index n) {
-  DRYDEM_FOR(firstprivate(src, dst, perm))
+  DRYDEM_FOR_IF(n >= kTeamMinGather, firstprivate(src, dst, perm))
   for (Index i = 0; i < n; ++i) dst[i] = src[perm[i]];
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 #include <set>
 #include "cell_list.hpp"
 #include "test_util.hpp"
@@ -107,6 +108,56 @@ void expect_same_bits(const Snapshot& a, const Snapshot& b, int step, std::int64
 }
 
 }  // namespace
+
+// bin_sort against a brute-force stable sort, by key and, in the first nsorted bins, by id:
+// a few bins (the bodies' sort: one bin holds most entries, as the free spheres do) and many
+// (the cells'), at 1 to 4 threads. The host counts and scatters with a histogram a thread,
+// without atomics, unless the histograms would be large; the result is the same either way.
+TEST(BinSort, MatchesAStableSortByKeyThenIdAtEveryThreadCount) {
+  std::mt19937_64 rng(17);
+  for (const Index nbins : {Index(8), Index(3000), Index(200000)}) {
+    const Index n = 5000, nsorted = nbins == 8 ? 7 : nbins;
+    DeviceArray<Index> key(n), count(nbins), start(nbins + 1), cursor(nbins), order(n), bs(kScanBlocks);
+    DeviceArray<ParticleId> id(n);
+    std::vector<ParticleId> ids(static_cast<std::size_t>(n));
+    std::vector<Index> keys(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) ids[i] = 3 * i + 1;
+    std::shuffle(ids.begin(), ids.end(), rng);
+    for (Index i = 0; i < n; ++i)   // a few bins: 3 entries in 4 in the last one
+      keys[i] = nbins == 8 ? (rng() % 4 != 0 ? Index(7) : Index(rng() % 7)) : Index(rng() % nbins);
+    std::copy(keys.begin(), keys.end(), key.host_for_overwrite());
+    std::copy(ids.begin(), ids.end(), id.host_for_overwrite());
+    key.push(); id.push();
+    std::vector<Index> want(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) want[i] = i;
+    std::sort(want.begin(), want.end(), [&](Index a, Index b) {   // by key, then id or index
+      if (keys[a] != keys[b]) return keys[a] < keys[b];
+      return keys[a] < nsorted ? ids[a] < ids[b] : a < b;
+    });
+    const int saved = omp_get_max_threads();
+    for (int threads = 1; threads <= 4; ++threads) {
+      omp_set_num_threads(threads);
+      bin_sort(key.device(), id.device(), n, nbins, count.device(), start.device(), cursor.device(), order.device(),
+               bs.device(), kScanBlocks, nsorted);
+      order.pull(); start.pull(); count.pull();
+      Index total = 0;
+      for (Index c = 0; c < nbins; ++c) {
+        ASSERT_EQ(start[c], total) << nbins << " bins, " << threads << " threads, bin " << c;
+        total += count[c];
+      }
+      ASSERT_EQ(start[nbins], n);
+      // The unsorted bin's order is the scatter's; every sorted bin's is the ids'.
+      for (Index s = 0; s < n; ++s) {
+        if (keys[want[s]] >= nsorted) {
+          ASSERT_EQ(keys[order[s]], keys[want[s]]) << nbins << " bins, " << threads << " threads, slot " << s;
+        } else {
+          ASSERT_EQ(order[s], want[s]) << nbins << " bins, " << threads << " threads, slot " << s;
+        }
+      }
+    }
+    omp_set_num_threads(saved);
+  }
+}
 
 // The cell order puts the axis with the fewest cells fastest and the one with the most
 // slowest, and numbers every cell once: a wide flat packing (the peer scene tiled 7 x 7: 229 x

@@ -32,6 +32,14 @@
 #define DRYDEM_FOR_REDUCE_SIMD(reds, vars, ...) \
   DRYDEM_PRAGMA(omp parallel for simd schedule(static) DRYDEM_UNPAREN reds __VA_ARGS__)
 #endif
+// DRYDEM_FOR_IF(cond, clauses): a loop too short to share out unless cond holds, on the host,
+// where starting the team costs more than such a loop (a few microseconds here). One thread
+// runs it otherwise. A device runs it as DRYDEM_FOR, cond unread.
+#if defined(DRYDEM_OFFLOAD)
+#define DRYDEM_FOR_IF(cond, ...) DRYDEM_FOR(__VA_ARGS__)
+#else
+#define DRYDEM_FOR_IF(cond, ...) DRYDEM_PRAGMA(omp parallel for schedule(static) if (cond) __VA_ARGS__)
+#endif
 #define DRYDEM_ATOMIC_CAPTURE DRYDEM_PRAGMA(omp atomic capture)
 #define DRYDEM_ATOMIC_UPDATE DRYDEM_PRAGMA(omp atomic update)
 

@@ -22,14 +22,15 @@ inline bool offset_used(Index off, Index ncell) {
 // A cell coordinate one past either end of a periodic dimension, wrapped: no division.
 inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= ncell ? c - ncell : c); }
 
-// Particle i's neighbours into the slots first, first + stride, ...: the cells around it
-// searched, every pair in reach listed (once, at the smaller index, in a half list). Returns
-// the count, which may exceed max_nb (only max_nb are written: the host builds again with
-// more slots).
-template <bool kGroups>
+#if defined(DRYDEM_OFFLOAD)
+// Particle i's neighbours into the slots first, first + stride, ... as a device builds them:
+// the 27 cells around it searched, every pair in reach listed as it is found (once, at the
+// smaller index, in a half list). Returns the
+// count, which may exceed max_nb (only max_nb are written: the host builds again with more
+// slots).
 DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
                               const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
-                              Index first, Index stride, Index* group, Index* tmp) {
+                              Index first, Index stride) {
   const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
   const BodyId bi = p.body[i];
   p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
@@ -47,7 +48,7 @@ DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const In
         if (!offset_used(ox, g.nx)) continue;
         const Index x = wrap_cell(cx + ox, g.nx);
         const Index c = cell_index(g, x, y, z);
-        // A cell's particles are the contiguous indices [start, end); the half list keeps only
+        // A cell's particles are the contiguous indices [start, end); a half list keeps only
         // j > i, so it starts past i and skips a cell below i without reading it.
         const Index j0 = cell_start[c], j1 = cell_start[c + 1];
         for (Index j = nl.half && j0 <= i ? i + 1 : j0; j < j1; ++j) {
@@ -66,38 +67,127 @@ DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const In
           // branch on a free slot is taken until an overflow, which the host answers by
           // building again with more slots).
           const Index accept = Index(d2 < rc * rc);
-          if (kGroups) {
-            // With its group: 0 touching, 1 in the reach of a bridge or bond, 2 in the skin.
-            const Index code = 2 - Index(d2 < sum * sum) - Index(d2 < reach * reach);
-            if (cnt < max_nb) {
-              nl.nbr[first + cnt] = j;
-              group[cnt] = code;
-            }
-            cnt += accept;
-          } else {
-            if (cnt < max_nb) nl.nbr[first + cnt * stride] = j;
-            cnt += accept;
-          }
+          if (cnt < max_nb) nl.nbr[first + cnt * stride] = j;
+          cnt += accept;
         }
       }
     }
   }
-  if (kGroups) {
-    // The touching pairs first, then those in reach, then those in the skin: the pair pass's
-    // vector loop takes a row's first pairs in whole vectors, mostly contacts, and its scalar
-    // remainder the rest, whose branches (contact terms or not, bridge or nothing) then run in
-    // an order a predictor learns. A counting sort, without branches on the groups.
-    const Index m = cnt < max_nb ? cnt : max_nb;
-    Index at[3] = {0, 0, 0};
-    for (Index k = 0; k < m; ++k) {
-      at[1] += Index(group[k] == 0);
-      at[2] += Index(group[k] <= 1);
-    }
-    for (Index k = 0; k < m; ++k) tmp[at[group[k]]++] = nl.nbr[first + k];
-    for (Index k = 0; k < m; ++k) nl.nbr[first + k] = tmp[k];
-  }
   return cnt;
 }
+#else
+
+// The host's candidates a chunk (host_row), and the code of one not listed.
+constexpr Index kCandChunk = 16;
+constexpr Index kNone = 3;
+
+// The cells along one axis around coordinate c: the distinct offsets -1, 0 and 1 (periodic
+// x and y, wrapped) or those inside the grid (z), as runs of consecutive coordinates.
+struct AxisRuns {
+  Index lo[2], hi[2];
+  int m = 0;
+};
+DRYDEM_INLINE AxisRuns axis_runs(Index c, Index ncell, bool periodic) {
+  Index v[3];
+  int k = 0;
+  for (Index o = -1; o <= 1; ++o) {
+    if (periodic) {
+      if (offset_used(o, ncell)) v[k++] = wrap_cell(c + o, ncell);
+    } else if (c + o >= 0 && c + o < ncell) {
+      v[k++] = c + o;
+    }
+  }
+  for (int a = 1; a < k; ++a)   // ascending (three at most)
+    for (int b = a; b > 0 && v[b] < v[b - 1]; --b) { const Index t = v[b]; v[b] = v[b - 1]; v[b - 1] = t; }
+  AxisRuns r;
+  for (int a = 0; a < k; ++a) {
+    if (r.m > 0 && v[a] == r.hi[r.m - 1] + 1) r.hi[r.m - 1] = v[a];
+    else { r.lo[r.m] = v[a]; r.hi[r.m] = v[a]; ++r.m; }
+  }
+  return r;
+}
+
+// A host's row (the half list's or the full one's), the same pairs as build_row's: the cells
+// searched a run at a time along the axis of stride 1, whose consecutive cells hold
+// consecutive particles (3 x 3 runs of up to three cells instead of 27 cells), and each run's
+// candidates tested in chunks, four to a vector, each given its group (0 touching, 1 in the
+// reach of a bridge or bond, 2 in the skin) or kNone, then listed in order. The touching pairs
+// then go first, those in reach next, those in the skin last: the pair pass's vector loop
+// takes a row's first pairs in whole vectors, mostly contacts, and its scalar remainder the
+// rest, whose branches (contact terms or not, bridge or nothing) then run in an order a
+// predictor learns.
+DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
+                             const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
+                             Index first, Index* group, Index* tmp) {
+  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+  const BodyId bi = p.body[i];
+  p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
+  Index cc[3];
+  cell_coords(g, xi, yi, zi, cc[0], cc[1], cc[2]);
+  const Index ncell[3] = {g.nx, g.ny, g.nz}, stride[3] = {g.sx, g.sy, g.sz};
+  // The run axis: of stride 1, the one with the most cells (an axis of one cell has stride 1
+  // beside the next).
+  int f = -1;
+  for (int a = 0; a < 3; ++a)
+    if (stride[a] == 1 && (f < 0 || ncell[a] > ncell[f])) f = a;
+  const int s1 = f == 0 ? 1 : 0, s2 = f == 2 ? 1 : 2;
+  const AxisRuns rf = axis_runs(cc[f], ncell[f], f != 2);
+  const AxisRuns r1 = axis_runs(cc[s1], ncell[s1], s1 != 2), r2 = axis_runs(cc[s2], ncell[s2], s2 != 2);
+  Index cnt = 0;
+  const Index max_nb = nl.max_nb;      // a local: the slots' stores (Index) may alias nl's field
+  for (int k1 = 0; k1 < r1.m; ++k1)
+    for (Index c1 = r1.lo[k1]; c1 <= r1.hi[k1]; ++c1)
+      for (int k2 = 0; k2 < r2.m; ++k2)
+        for (Index c2 = r2.lo[k2]; c2 <= r2.hi[k2]; ++c2)
+          for (int kf = 0; kf < rf.m; ++kf) {
+            const Index base = c1 * stride[s1] + c2 * stride[s2];
+            const Index j0 = cell_start[base + rf.lo[kf]], j1 = cell_start[base + rf.hi[kf] + 1];
+            // The half list keeps only j > i: it starts past i and skips a run below i unread.
+            const Index jb = nl.half && j0 <= i ? i + 1 : j0;
+            for (Index c0 = jb; c0 < j1; c0 += kCandChunk) {
+              const Index m = j1 - c0 < kCandChunk ? j1 - c0 : kCandChunk;
+              Index code[kCandChunk];
+#pragma omp simd
+              for (Index q = 0; q < m; ++q) {
+                const Index j = c0 + q;
+                const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
+                const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
+                const Real dz = zi - p.z[j];
+                const Real ztop = zi > p.z[j] ? zi : p.z[j];
+                const Real sum = Ri + p.radius[j];
+                const Real reach = sum + (ztop + skin >= extra_above ? extra_cut : Real(0));
+                const Real rc = reach + skin;
+                const Real d2 = dx * dx + dy * dy + dz * dz;
+                // Not i itself, nor a particle of i's rigid body: never a pair.
+                const bool skip = j == i || (bi >= 0 && p.body[j] == bi) || !(d2 < rc * rc);
+                const Index code_j = 2 - Index(d2 < sum * sum) - Index(d2 < reach * reach);
+                code[q] = skip ? kNone : code_j;
+              }
+              // Every candidate is written to the next slot, which advances only past one in
+              // reach: no branch on a test that passes for about one candidate in nine (the
+              // branch on a free slot is taken until an overflow, which the host answers by
+              // building again with more slots).
+              for (Index q = 0; q < m; ++q) {
+                if (cnt < max_nb) {
+                  nl.nbr[first + cnt] = c0 + q;
+                  group[cnt] = code[q];
+                }
+                cnt += Index(code[q] != kNone);
+              }
+            }
+          }
+  // The groups in order: a counting sort, without branches on them.
+  const Index m = cnt < max_nb ? cnt : max_nb;
+  Index at[3] = {0, 0, 0};
+  for (Index k = 0; k < m; ++k) {
+    at[1] += Index(group[k] == 0);
+    at[2] += Index(group[k] <= 1);
+  }
+  for (Index k = 0; k < m; ++k) tmp[at[group[k]]++] = nl.nbr[first + k];
+  for (Index k = 0; k < m; ++k) nl.nbr[first + k] = tmp[k];
+  return cnt;
+}
+#endif
 
 }  // namespace
 
@@ -110,7 +200,7 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
 #if defined(DRYDEM_OFFLOAD)
   DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, g, box, cell_start, nl))
   for (Index i = 0; i < n; ++i) {
-    const Index cnt = build_row<false>(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, i, n, nullptr, nullptr);
+    const Index cnt = build_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, i, n);
     nl.count[i] = cnt;
     maxc = cnt > maxc ? cnt : maxc;
   }
@@ -126,10 +216,10 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);
     Index next = lo * nl.max_nb;
-    std::vector<Index> group(static_cast<std::size_t>(nl.max_nb));   // build_row's scratch
+    std::vector<Index> group(static_cast<std::size_t>(nl.max_nb));   // host_row's scratch
     std::vector<Index> tmp(static_cast<std::size_t>(nl.max_nb));
     for (Index i = lo; i < hi; ++i) {
-      const Index cnt = build_row<true>(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, next, 1, group.data(), tmp.data());
+      const Index cnt = host_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, next, group.data(), tmp.data());
       nl.row[i] = next;
       nl.count[i] = cnt;
       next += cnt < nl.max_nb ? cnt : nl.max_nb;

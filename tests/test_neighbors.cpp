@@ -552,6 +552,36 @@ TEST(PairForces, CoincidentCentresGiveAFiniteDefinedForce) {
   EXPECT_GT(std::abs(r.z[0] - r.z[1]), 0.0);   // pushed apart along the defined normal
 }
 
+// A host searches a run of up to three cells at a time along the axis of stride 1, the one
+// with the fewest cells (kernels/neighbor_build.cpp, host_row). In tall, narrow periodic boxes
+// that axis is x, with two, three and five cells, so a run wraps across the box or is the
+// whole of it (a flat packing runs along z, which ends at the plate and the top; an open box
+// has one cell in x and y, and runs along z too: the tests above). Each list, full and half,
+// matches brute force, and the grid is the one named.
+TEST(NeighborList, MatchesBruteForceWhereTheRunsOfCellsWrapAcrossTheBox) {
+  struct Box { double lx, ly; Index nx, ny; };
+  const Box boxes[] = {{1.3e-6, 2.6e-6, 2, 4}, {2.0e-6, 3.2e-6, 3, 5}, {3.3e-6, 4.5e-6, 5, 7}};
+  for (const Box& b : boxes)
+    for (const char* kind : {"full", "half"}) {
+      if (std::string(kind) == "half" && !half_list_supported()) continue;
+      Config c = packing_config(true, b.lx, b.ly);
+      c.neighbor.list = kind;
+      const double lz = 6e-6;
+      const int n = int(0.3 * b.lx * b.ly * lz / (4.0 / 3.0 * 3.14159 * 0.25e-6 * 0.25e-6 * 0.25e-6));
+      Engine e(c, random_packing(n, b.lx, b.ly, lz, 31));
+      const CellGrid& g = e.cells().grid();
+      EXPECT_EQ(g.nx, b.nx) << b.lx;
+      EXPECT_EQ(g.ny, b.ny) << b.ly;
+      EXPECT_GT(g.nz, g.ny);
+      EXPECT_EQ(g.sx, 1);
+      SCOPED_TRACE(std::string(kind) + " list, " + std::to_string(g.nx) + " x " + std::to_string(g.ny) + " x " +
+                   std::to_string(g.nz) + " cells, " + std::to_string(n) + " particles");
+      const std::set<Pair> want = brute_force(e);
+      EXPECT_GT(want.size(), std::size_t(2 * n));
+      expect_same(listed_pairs(e), want);
+    }
+}
+
 TEST(NeighborList, HalfAndFullListsMatchBruteForce) {
   for (const char* kind : {"full", "half"}) {
     if (std::string(kind) == "half" && !half_list_supported()) continue;

@@ -22,6 +22,27 @@ inline bool offset_used(Index off, Index ncell) {
 // A cell coordinate one past either end of a periodic dimension, wrapped: no division.
 inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= ncell ? c - ncell : c); }
 
+// A candidate j's squared distance from i (at xi, yi, zi, radius Ri) and its three reaches:
+// touching below sum = R_i + R_j, in a bridge's or bond's reach below `reach` (extra_cut added
+// only where the higher of the two lies within a skin of extra_above or above), listed below
+// rc = reach + skin.
+struct Candidate {
+  Real d2, sum, reach, rc;
+};
+DRYDEM_INLINE Candidate candidate(const ParticleView& p, const Box& box, Real xi, Real yi, Real zi, Real Ri, Index j,
+                                  Real skin, Real extra_cut, Real extra_above) {
+  const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
+  const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
+  const Real dz = zi - p.z[j];
+  const Real ztop = zi > p.z[j] ? zi : p.z[j];
+  Candidate q;
+  q.sum = Ri + p.radius[j];
+  q.reach = q.sum + (ztop + skin >= extra_above ? extra_cut : Real(0));
+  q.rc = q.reach + skin;
+  q.d2 = dx * dx + dy * dy + dz * dz;
+  return q;
+}
+
 #if defined(DRYDEM_OFFLOAD)
 // Particle i's neighbours into the slots first, first + stride, ... as a device builds them:
 // the 27 cells around it searched, every pair in reach listed as it is found (once, at the
@@ -54,19 +75,12 @@ DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const In
         for (Index j = nl.half && j0 <= i ? i + 1 : j0; j < j1; ++j) {
           if (j == i) continue;
           if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
-          const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
-          const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
-          const Real dz = zi - p.z[j];
-          const Real ztop = zi > p.z[j] ? zi : p.z[j];
-          const Real sum = Ri + p.radius[j];
-          const Real reach = sum + (ztop + skin >= extra_above ? extra_cut : Real(0));
-          const Real rc = reach + skin;
-          const Real d2 = dx * dx + dy * dy + dz * dz;
+          const Candidate q = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
           // Every candidate is written to the next slot, which advances only past one in
           // reach: no branch on a test that passes for about one candidate in four (the
           // branch on a free slot is taken until an overflow, which the host answers by
           // building again with more slots).
-          const Index accept = Index(d2 < rc * rc);
+          const Index accept = Index(q.d2 < q.rc * q.rc);
           if (cnt < max_nb) nl.nbr[first + cnt * stride] = j;
           cnt += accept;
         }
@@ -150,17 +164,10 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
 #pragma omp simd
               for (Index q = 0; q < m; ++q) {
                 const Index j = c0 + q;
-                const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
-                const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
-                const Real dz = zi - p.z[j];
-                const Real ztop = zi > p.z[j] ? zi : p.z[j];
-                const Real sum = Ri + p.radius[j];
-                const Real reach = sum + (ztop + skin >= extra_above ? extra_cut : Real(0));
-                const Real rc = reach + skin;
-                const Real d2 = dx * dx + dy * dy + dz * dz;
+                const Candidate cj = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
                 // Not i itself, nor a particle of i's rigid body: never a pair.
-                const bool skip = j == i || (bi >= 0 && p.body[j] == bi) || !(d2 < rc * rc);
-                const Index code_j = 2 - Index(d2 < sum * sum) - Index(d2 < reach * reach);
+                const bool skip = j == i || (bi >= 0 && p.body[j] == bi) || !(cj.d2 < cj.rc * cj.rc);
+                const Index code_j = 2 - Index(cj.d2 < cj.sum * cj.sum) - Index(cj.d2 < cj.reach * cj.reach);
                 code[q] = skip ? kNone : code_j;
               }
               // Every candidate is written to the next slot, which advances only past one in

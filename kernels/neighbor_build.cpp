@@ -46,9 +46,8 @@ DRYDEM_INLINE Candidate candidate(const ParticleView& p, const Box& box, Real xi
 #if defined(DRYDEM_OFFLOAD)
 // Particle i's neighbours into the slots first, first + stride, ... as a device builds them:
 // the 27 cells around it searched, every pair in reach listed as it is found (once, at the
-// smaller index, in a half list). Returns the
-// count, which may exceed max_nb (only max_nb are written: the host builds again with more
-// slots).
+// smaller index, in a half list). Returns the count, which may exceed max_nb (only max_nb are
+// written: the host builds again with more slots).
 DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
                               const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
                               Index first, Index stride) {
@@ -121,6 +120,16 @@ DRYDEM_INLINE AxisRuns axis_runs(Index c, Index ncell, bool periodic) {
   return r;
 }
 
+// The axis a host's runs follow: of stride 1, the one with the most cells (an axis of one cell
+// has stride 1 beside the next). A property of the grid: found once a build.
+int run_axis(const CellGrid& g) {
+  const Index ncell[3] = {g.nx, g.ny, g.nz}, stride[3] = {g.sx, g.sy, g.sz};
+  int f = -1;
+  for (int a = 0; a < 3; ++a)
+    if (stride[a] == 1 && (f < 0 || ncell[a] > ncell[f])) f = a;
+  return f;
+}
+
 // A host's row (the half list's or the full one's), the same pairs as build_row's: the cells
 // searched a run at a time along the axis of stride 1, whose consecutive cells hold
 // consecutive particles (3 x 3 runs of up to three cells instead of 27 cells), and each run's
@@ -131,7 +140,7 @@ DRYDEM_INLINE AxisRuns axis_runs(Index c, Index ncell, bool periodic) {
 // rest, whose branches (contact terms or not, bridge or nothing) then run in an order a
 // predictor learns.
 DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
-                             const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
+                             const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, int f, Index i,
                              Index first, Index* group, Index* tmp) {
   const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
   const BodyId bi = p.body[i];
@@ -139,11 +148,6 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
   Index cc[3];
   cell_coords(g, xi, yi, zi, cc[0], cc[1], cc[2]);
   const Index ncell[3] = {g.nx, g.ny, g.nz}, stride[3] = {g.sx, g.sy, g.sz};
-  // The run axis: of stride 1, the one with the most cells (an axis of one cell has stride 1
-  // beside the next).
-  int f = -1;
-  for (int a = 0; a < 3; ++a)
-    if (stride[a] == 1 && (f < 0 || ncell[a] > ncell[f])) f = a;
   const int s1 = f == 0 ? 1 : 0, s2 = f == 2 ? 1 : 2;
   const AxisRuns rf = axis_runs(cc[f], ncell[f], f != 2);
   const AxisRuns r1 = axis_runs(cc[s1], ncell[s1], s1 != 2), r2 = axis_runs(cc[s2], ncell[s2], s2 != 2);
@@ -152,9 +156,9 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
   for (int k1 = 0; k1 < r1.m; ++k1)
     for (Index c1 = r1.lo[k1]; c1 <= r1.hi[k1]; ++c1)
       for (int k2 = 0; k2 < r2.m; ++k2)
-        for (Index c2 = r2.lo[k2]; c2 <= r2.hi[k2]; ++c2)
+        for (Index c2 = r2.lo[k2]; c2 <= r2.hi[k2]; ++c2) {
+          const Index base = c1 * stride[s1] + c2 * stride[s2];
           for (int kf = 0; kf < rf.m; ++kf) {
-            const Index base = c1 * stride[s1] + c2 * stride[s2];
             const Index j0 = cell_start[base + rf.lo[kf]], j1 = cell_start[base + rf.hi[kf] + 1];
             // The half list keeps only j > i: it starts past i and skips a run below i unread.
             const Index jb = nl.half && j0 <= i ? i + 1 : j0;
@@ -183,6 +187,7 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
               }
             }
           }
+        }
   // The groups in order: a counting sort, without branches on them.
   const Index m = cnt < max_nb ? cnt : max_nb;
   Index at[3] = {0, 0, 0};
@@ -223,10 +228,11 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
     const int nt = omp_get_num_threads(), t = omp_get_thread_num();
     const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);
     Index next = lo * nl.max_nb;
+    const int f = run_axis(g);
     std::vector<Index> group(static_cast<std::size_t>(nl.max_nb));   // host_row's scratch
     std::vector<Index> tmp(static_cast<std::size_t>(nl.max_nb));
     for (Index i = lo; i < hi; ++i) {
-      const Index cnt = host_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, i, next, group.data(), tmp.data());
+      const Index cnt = host_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, f, i, next, group.data(), tmp.data());
       nl.row[i] = next;
       nl.count[i] = cnt;
       next += cnt < nl.max_nb ? cnt : nl.max_nb;

@@ -567,7 +567,7 @@ TEST(NeighborList, MatchesBruteForceWhereTheRunsOfCellsWrapAcrossTheBox) {
       Config c = packing_config(true, b.lx, b.ly);
       c.neighbor.list = kind;
       const double lz = 6e-6;
-      const int n = int(0.3 * b.lx * b.ly * lz / (4.0 / 3.0 * 3.14159 * 0.25e-6 * 0.25e-6 * 0.25e-6));
+      const int n = int(0.3 * b.lx * b.ly * lz / (4.0 / 3.0 * kPi * 0.25e-6 * 0.25e-6 * 0.25e-6));
       Engine e(c, random_packing(n, b.lx, b.ly, lz, 31));
       const CellGrid& g = e.cells().grid();
       EXPECT_EQ(g.nx, b.nx) << b.lx;

@@ -514,7 +514,13 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
   const std::size_t stride = 7 * static_cast<std::size_t>(n);
   const Index blocks = (n + (Index(1) << kHalfBlockBits) - 1) >> kHalfBlockBits;
   if (buf.size() < stride * nt) buf.resize(stride * nt);
-  if (marks.size() < static_cast<std::size_t>(blocks) * nt) marks.resize(static_cast<std::size_t>(blocks) * nt);
+  // Each thread's marks on cache lines of their own: the pair loop writes them at every
+  // reaction, and two threads' marks on one line would pass it between the cores at each (the
+  // demo's pair stage on 2 threads took 9.2 to 13.2 s with where the heap put them).
+  constexpr std::size_t kLine = 64 / sizeof(Index);
+  const std::size_t mstride = (static_cast<std::size_t>(blocks) + kLine - 1) / kLine * kLine;
+  if (marks.size() < mstride * nt + kLine) marks.resize(mstride * nt + kLine);
+  Index* const mbase = marks.data() + (kLine - (reinterpret_cast<std::uintptr_t>(marks.data()) / sizeof(Index)) % kLine) % kLine;
   Real hmax = 0, lmin = kNoBondLength;
   Index contacts = 0, bonds = 0, broken = 0;
   int used = 1;
@@ -528,7 +534,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
       if (split.size() != static_cast<std::size_t>(used) + 1 || split.back() != n) split_rows(nl, used, split);
     }
     Real* b = buf.data() + stride * t;
-    Index* mark = marks.data() + static_cast<std::size_t>(blocks) * t;
+    Index* mark = mbase + mstride * t;
     const BufferReaction react{b, mark};
     const Index lo = split[static_cast<std::size_t>(t)], hi = split[static_cast<std::size_t>(t) + 1];
     for (Index i = lo; i < hi; ++i) {
@@ -557,7 +563,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
       for (Index i = i0; i < i1; ++i) {
         Real v[7] = {0, 0, 0, 0, 0, 0, 0};
         for (int u = 0; u < used; ++u) {
-          if (marks[static_cast<std::size_t>(blocks) * u + blk] == 0) continue;   // thread u added nothing here
+          if (mbase[mstride * u + blk] == 0) continue;   // thread u added nothing here
           Real* bi = buf.data() + stride * u + 7 * static_cast<std::size_t>(i);
           for (int k = 0; k < 7; ++k) {
             v[k] += bi[k];
@@ -568,7 +574,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
         p.tx[i] = v[3]; p.ty[i] = v[4]; p.tz[i] = v[5];
         p.roll[i] = v[6];
       }
-      for (int u = 0; u < used; ++u) marks[static_cast<std::size_t>(blocks) * u + blk] = 0;
+      for (int u = 0; u < used; ++u) mbase[mstride * u + blk] = 0;
     }
   }
   return pair_out(hmax, lmin, contacts, bonds, broken);

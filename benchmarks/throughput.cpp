@@ -311,6 +311,10 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
     r["stages"] = st;
     r["steps_per_rebuild"] = rb_total > 0 ? double(steps) * repeats / double(rb_total) : 0.0;
   }
+  // Two-level rebuilds (neighbor.outer_ratio): whether they engaged, and how many of the
+  // scene's rebuilds (warm-up and set-up included) searched the cells.
+  r["two_level"] = eng.two_level();
+  r["cell_searches_of_rebuilds"] = {eng.cell_searches(), eng.rebuilds()};
   r["contacts_per_particle"] = n > 0 ? double(eng.last_pair().contacts) / double(n) : 0.0;
   r["max_neighbors"] = eng.max_neighbors();   // slots per particle of the list
   const auto& f = eng.features();

@@ -296,6 +296,9 @@ void add_config_options(CLI::App& app, Config& c) {
   opt("--neighbor.max_neighbors", c.neighbor.max_neighbors, "neighbour slots per particle for the first build (later: the densest particle's neighbours + 1/8 + 2)")->check(kAtLeastOne);
   opt("--neighbor.list", c.neighbor.list, "neighbour list: full, half (host backend only) or auto (half on the host)")
       ->check(CLI::IsMember({"auto", "full", "half"}));
+  opt("--neighbor.outer_ratio", c.neighbor.outer_ratio,
+      "the outer list's skin as a multiple of neighbor.skin, for a scene that rebuilds often (0: the cells at every rebuild)")
+      ->check(number_check("0 or > 1", [](double v) { return v == 0 || v > 1; }));
   opt("--run.max_time", c.run.max_time, "simulated time to run, s")->check(kPositive);
   opt("--run.max_steps", c.run.max_steps, "step limit (0: none)")->check(kNonNegative);
   opt("--run.stop_speed", c.run.stop_speed,

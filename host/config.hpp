@@ -122,6 +122,7 @@ struct NeighborConfig {
   double skin = 5e-8;                // m
   int max_neighbors = 32;            // slots per particle for the first build (then sized to the densest)
   std::string list = "auto";         // full, half (host backend only) or auto (half on the host)
+  double outer_ratio = 8;            // the outer list's skin / skin (two-level rebuilds); 0: one level
 };
 
 struct RunConfig {

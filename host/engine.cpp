@@ -29,6 +29,11 @@ void merge(KickOut& a, const KickOut& b) {
 // the room a packing's densest particle needs to gain neighbours between rebuilds before the
 // list grows (a build again: rare, as a packing densifies slowly).
 Index slots_for(Index need) { return need + need / 8 + 2; }
+
+// Two-level rebuilds engage at the first rebuild this few steps after the one before, and back
+// off for a while where an outer list serves fewer rebuilds than kMinServed (Engine::rebuild).
+constexpr long long kEngageSteps = 32;
+constexpr long long kMinServed = 2, kFirstBackoff = 8, kMaxBackoff = 256;
 }  // namespace
 
 const char* dt_bound_name(DtBound b) {
@@ -66,8 +71,9 @@ void NeighborList::allocate(Index n, Index max_nb) {
   count.assign(static_cast<std::size_t>(n), 0);
   row.assign(static_cast<std::size_t>(n), 0);
   unpack_rows();
-  zx.assign(slots, 0); zy.assign(slots, 0); zz.assign(slots, 0);
-  flag.assign(slots, 0);
+  const auto hist = history ? slots : 0;
+  zx.assign(hist, 0); zy.assign(hist, 0); zz.assign(hist, 0);
+  flag.assign(hist, 0);
   for (auto* a : {&bl, &bsx, &bsy, &bsz, &bpx, &bpy, &bpz, &btw}) a->assign(bonds ? slots : 0, 0);
 }
 
@@ -82,8 +88,9 @@ NeighborView NeighborList::view() const {
   v.n = n_; v.max_nb = max_nb_;
   v.half = half;
   v.nbr = nbr.device(); v.count = count.device(); v.row = row.device();
-  v.zx = zx.device(); v.zy = zy.device(); v.zz = zz.device();
-  v.flag = flag.device();
+  v.zx = history ? zx.device() : nullptr; v.zy = history ? zy.device() : nullptr;
+  v.zz = history ? zz.device() : nullptr;
+  v.flag = history ? flag.device() : nullptr;
   if (bonds) {
     v.bl = bl.device(); v.bsx = bsx.device(); v.bsy = bsy.device(); v.bsz = bsz.device();
     v.bpx = bpx.device(); v.bpy = bpy.device(); v.bpz = bpz.device(); v.btw = btw.device();
@@ -390,36 +397,122 @@ StepParams Engine::step_params() const {
 
 void Engine::rebuild() {
   const Index n = store_.size();
-  const ParticleView pv = store_.view();
-  Real zlo_r = 0, zhi_r = 0;
-  z_range(pv, &zlo_r, &zhi_r);
-  const double zlo = zlo_r, zhi = zhi_r;
-  const double cell = 2 * rmax_ + extra_cut_ + cfg_.neighbor.skin;   // the search's reach
-  cells_.sort(pv, cell_grid_for(cell, zlo, zhi, n, cfg_.box.periodic, cfg_.box.lx, cfg_.box.ly));
-  store_.reorder(cells_.order());
+  const double skin = cfg_.neighbor.skin;
+  const double cell_in = 2 * rmax_ + extra_cut_ + skin;   // the list's reach
+  // The bridges' and bonds' reach only where a pair can be dried before the next rebuild: the
+  // front may fall by a margin of four cells (then step() rebuilds), a particle rise by a skin.
+  // Below, wet pairs are listed at contact reach, as in a scene without bridges.
+  const double above = extra_cut_ > 0 ? front_z() - 4 * cell_in : -kFar;
+  // Two-level rebuilds (engage_two_level): an outer list at skin_out is built from the cells, and
+  // a rebuild lists the pairs in reach of its candidates, far fewer than the cells' (the same
+  // pairs: no pair outside the outer list can come within reach + skin while no two particles
+  // together moved more than skin_out - skin since its build, and the outer list gave the extra
+  // reach from at or below this build's extra_above). The cells are searched again, and the
+  // store reordered, once either no longer holds.
+  // Where the outer lists run out within kMinServed rebuilds (particles that each step move
+  // a good part of the outer skin), the rebuilds back off to one level for kFirstBackoff
+  // rebuilds, doubling up to kMaxBackoff while they keep running out.
+  const double skin_out = cfg_.neighbor.outer_ratio * skin;
+  const double reach_out = 2 * rmax_ + extra_cut_ + skin_out;
+  bool two = outer_on_;   // this rebuild: two levels
+  if (two && backoff_ > 0) {
+    --backoff_;
+    two = false;
+    outer_valid_ = false;
+  }
+  bool full = !two || !outer_valid_ || outer_.n() != n;
+  if (two && xo_.size() != static_cast<std::size_t>(n)) {
+    xo_.assign(n, 0); yo_.assign(n, 0); zo_.assign(n, 0);
+    ident_.assign(n, 0);
+    Index* id = ident_.host_for_overwrite();
+    for (Index i = 0; i < n; ++i) id[i] = i;
+    ident_.push();
+    full = true;
+  }
+  // The store's view with the outer build's positions as x0 (which the outer build writes, and
+  // the displacements since it are taken from).
+  const auto outer_view = [&] {
+    ParticleView po = store_.view();
+    po.x0 = xo_.device(); po.y0 = yo_.device(); po.z0 = zo_.device();
+    return po;
+  };
+  if (!full) {
+    const ParticleView po = outer_view();
+    const Real d1 = max_displacement2(po, box_);
+    const double moved = std::sqrt(double(d1)) + std::sqrt(double(second_displacement2(po, box_, d1)));
+    full = !(moved <= skin_out - skin) || above < outer_above_;   // a non-finite displacement too
+    if (full && served_ < kMinServed) {   // it ran out: back off
+      backoff_ = next_backoff_;
+      next_backoff_ = std::min(2 * next_backoff_, kMaxBackoff);
+      two = false;
+    } else if (full) {
+      next_backoff_ = kFirstBackoff;
+    }
+    if (full) outer_valid_ = false;
+  }
+  if (full) {
+    Real zlo_r = 0, zhi_r = 0;
+    z_range(store_.view(), &zlo_r, &zhi_r);
+    const double zlo = zlo_r, zhi = zhi_r;
+    const double cell = two ? reach_out : cell_in;   // the search's reach
+    cells_.sort(store_.view(), cell_grid_for(cell, zlo, zhi, n, cfg_.box.periodic, cfg_.box.lx, cfg_.box.ly));
+    store_.reorder(cells_.order());
+  }
   // The current list's history, packed (indices before the reorder): the list is then free
   // for the new build.
   history_.pack(nl_);
+  if (full && two) {
+    outer_.half = nl_.half;
+    outer_.history = false;
+    const Index ow = outer_need_ > 0 ? slots_for(outer_need_) : Index(cfg_.neighbor.max_neighbors);
+    if (outer_.n() != n || outer_.max_nb() < ow || outer_.max_nb() > ow + ow / 2) outer_.allocate(n, ow);
+    // The extra reach from four cells lower than this build's: the front may fall that far
+    // before the cells are searched again.
+    outer_above_ = extra_cut_ > 0 ? above - 4 * cell_in : -kFar;
+    for (;;) {
+      const Index need = neighbor_build(outer_view(), cells_.view(), box_, outer_.view(), Real(skin_out),
+                                        Real(extra_cut_), Real(outer_above_));
+      outer_need_ = need;
+      if (need <= outer_.max_nb()) break;
+      outer_.allocate(n, slots_for(need));
+    }
+    outer_valid_ = true;
+    served_ = 0;
+    ++outer_builds_;
+  }
+  if (full) ++cell_searches_;
+  else ++served_;
   // Slots per particle: what the last build needed and a little more (slots_for; the first takes
   // neighbor.max_neighbors). A list grows on overflow and is cut back once it holds more than
   // half as much again as that, so a dense start or a guess does not keep the memory.
   const Index want = last_need_ > 0 ? slots_for(last_need_) : Index(cfg_.neighbor.max_neighbors);
   if (nl_.n() != n || nl_.max_nb() < want || nl_.max_nb() > want + want / 2) nl_.allocate(n, want);
-  // The bridges' and bonds' reach only where a pair can be dried before the next rebuild: the
-  // front may fall by a margin of four cells (then step() rebuilds), a particle rise by a skin.
-  // Below, wet pairs are listed at contact reach, as in a scene without bridges.
-  extra_above_ = extra_cut_ > 0 ? front_z() - 4 * cell : -kFar;
+  extra_above_ = above;
   for (;;) {
-    const Index need = neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(cfg_.neighbor.skin),
-                                      Real(extra_cut_), Real(extra_above_));
+    const Index need = two ? neighbor_filter(store_.view(), outer_.view(), box_, nl_.view(), Real(skin),
+                                             Real(extra_cut_), Real(extra_above_))
+                           : neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(skin),
+                                            Real(extra_cut_), Real(extra_above_));
     last_need_ = need;
     if (need <= nl_.max_nb()) break;
     nl_.allocate(n, slots_for(need));   // overflow: grow and build again
   }
   half_list_split(nl_.view(), &half_buffers_);   // the threads' shares of the new list
-  carry_history(nl_.view(), history_.view(), cells_.order());
-  if (feat_.bodies) update_members();
+  carry_history(nl_.view(), history_.view(), full ? cells_.order() : ident_.device());
+  if (full && feat_.bodies) update_members();
   ++rebuilds_;
+}
+
+// Two-level rebuilds engage at the first rebuild the particles' motion brings within
+// kEngageSteps of the one before (not at one the front or a caller asks for), where the outer
+// skin exceeds the skin and a periodic box holds the outer reach twice.
+void Engine::engage_two_level() {
+  const double skin = cfg_.neighbor.skin, skin_out = cfg_.neighbor.outer_ratio * skin;
+  const double reach_out = 2 * rmax_ + extra_cut_ + skin_out;
+  if (!outer_on_ && skin_out > skin && last_rebuild_step_ >= 0 && steps_ - last_rebuild_step_ < kEngageSteps &&
+      (!cfg_.box.periodic || (cfg_.box.lx >= 2 * reach_out && cfg_.box.ly >= 2 * reach_out)))
+    outer_on_ = true;
+  last_rebuild_step_ = steps_;
 }
 
 void Engine::update_members() {
@@ -592,7 +685,10 @@ void Engine::step() {
   const double skin = cfg_.neighbor.skin;
   if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * skin * skin)) {
     const double d1 = std::sqrt(double(disp2));
-    if (d1 >= skin || d1 + std::sqrt(double(second_displacement2(store_.view(), box_, disp2))) > skin) rebuild();
+    if (d1 >= skin || d1 + std::sqrt(double(second_displacement2(store_.view(), box_, disp2))) > skin) {
+      engage_two_level();
+      rebuild();
+    }
     lap(Stage::Rebuild);
   }
   if (front_z() < extra_above_) {   // the front passed the list's wet region: widen it
@@ -811,6 +907,15 @@ void Engine::save(Blob& b) {
   }
   b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_); b.put(stage_s_);
   b.put(extra_above_);
+  // The outer list (two-level rebuilds), whose candidates' order the next rebuilds keep.
+  b.put(outer_on_); b.put(last_rebuild_step_); b.put(cell_searches_); b.put(outer_builds_);
+  if (outer_on_) {
+    b.put(outer_valid_); b.put(outer_above_); b.put(outer_need_);
+    b.put(served_); b.put(backoff_); b.put(next_backoff_);
+    b.put(outer_.max_nb());
+    put_slots(b, outer_.nbr, outer_); put_array(b, outer_.count);
+    put_array(b, xo_); put_array(b, yo_); put_array(b, zo_);
+  }
   b.put(kick_); b.put(pair_); b.put(bound_counts_); b.put(last_bound_);
   b.put(fixed_ratio_); b.put(fixed_ratio_bound_); b.put(fixed_ratio_step_);
 }
@@ -844,6 +949,26 @@ void Engine::load(BlobReader& r) {
   }
   r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_); r.get(stage_s_);
   r.get(extra_above_);
+  r.get(outer_on_); r.get(last_rebuild_step_); r.get(cell_searches_); r.get(outer_builds_);
+  if (outer_on_) {
+    r.get(outer_valid_); r.get(outer_above_); r.get(outer_need_);
+    r.get(served_); r.get(backoff_); r.get(next_backoff_);
+    Index omax = 0;
+    r.get(omax);
+    outer_.half = nl_.half;
+    outer_.history = false;
+    outer_.allocate(n, omax);
+    get_slots(r, outer_.nbr, n, omax, "the outer neighbour list"); get_array(r, outer_.count, "the outer neighbour counts");
+    outer_.unpack_rows();
+    for (auto* a : {&xo_, &yo_, &zo_}) {
+      a->assign(n, 0);
+      get_array(r, *a, "the outer list's positions");
+    }
+    ident_.assign(n, 0);
+    Index* id = ident_.host_for_overwrite();
+    for (Index i = 0; i < n; ++i) id[i] = i;
+    ident_.push();
+  }
   r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
   r.get(fixed_ratio_); r.get(fixed_ratio_bound_); r.get(fixed_ratio_step_);
 }
@@ -852,7 +977,7 @@ std::size_t Engine::device_bytes() const {
   auto nlb = [](const NeighborList& l) {
     return l.nbr.bytes() + l.count.bytes() + l.row.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
   };
-  return store_.bytes() + nlb(nl_) + history_.bytes() + cells_.bytes();
+  return store_.bytes() + nlb(nl_) + nlb(outer_) + xo_.bytes() * 3 + ident_.bytes() + history_.bytes() + cells_.bytes();
 }
 
 }  // namespace drydem

@@ -27,6 +27,7 @@ class NeighborList {
   void unpack_rows();   // rows i * max_nb, as a checkpoint is read (engine.cpp, get_slots)
   bool half = false;
   bool bonds = false;    // binder bonds per slot (allocated only then)
+  bool history = true;   // springs and flags per slot (an outer list has none: its slots only)
   NeighborView view() const;
   Index n() const { return n_; }
   Index max_nb() const { return max_nb_; }
@@ -113,6 +114,11 @@ class Engine {
   double dt() const { return dt_; }
   long long steps() const { return steps_; }
   long long rebuilds() const { return rebuilds_; }
+  // The rebuilds that searched the cells (all of them, unless two-level rebuilds engaged: the
+  // others filtered an outer list), and whether they engaged.
+  long long cell_searches() const { return cell_searches_; }
+  long long outer_builds() const { return outer_builds_; }   // the outer lists built
+  bool two_level() const { return outer_on_; }
   // Wall seconds per stage over every step() of the run, the parts before a resume included.
   const StageSeconds& stage_seconds() const { return stage_s_; }
   double front_z() const;
@@ -162,6 +168,7 @@ class Engine {
   void check_finite();
   void check_derived(const Scene& sc);
   void update_members();
+  void engage_two_level();
   void setup_bodies(const Scene& scene, Index first);
   // The constructor's steps, in order.
   Index count_particles(const Scene& sc) const;
@@ -185,6 +192,19 @@ class Engine {
   Real drag_r1_ = -1, drag_im1_ = 0;   // free spheres of one radius, and their inverse mass (StepParams)
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)
   CellList cells_;
+  // Two-level rebuilds (rebuild()): the outer list, searched in the cells at neighbor.outer_ratio
+  // times the skin, its build's positions (the store's x0 is the inner list's) and extra_above,
+  // and the identity order a rebuild from it carries the history with. Engaged at the first
+  // rebuild the motion brings within kEngageSteps of the one before (engage_two_level; a scene
+  // that rebuilds rarely never holds it).
+  NeighborList outer_;
+  DeviceArray<Real> xo_, yo_, zo_;
+  DeviceArray<Index> ident_;
+  bool outer_on_ = false, outer_valid_ = false;
+  double outer_above_ = -1e30;
+  Index outer_need_ = 0;
+  long long last_rebuild_step_ = -1, cell_searches_ = 0, outer_builds_ = 0;
+  long long served_ = 0, backoff_ = 0, next_backoff_ = 8;   // rebuilds an outer list served; the back-off
   DeviceArray<Index> block_sums_;   // the body map's scan scratch
   double rmin_ = 0, rmax_ = 0, mmin_ = 0, extra_cut_ = 0, front_start_ = 0;
   double time_ = 0, dt_ = 0;

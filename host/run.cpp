@@ -139,7 +139,7 @@ struct LoopState {
 // bond counts.
 // v8: the neighbour list's wet limit (Engine::extra_above_, below which pairs lack the bridges'
 // reach), and the slot arrays always in the device's order.
-constexpr char kMagic[16] = "drydem-ckpt-v8";
+constexpr char kMagic[16] = "drydem-ckpt-v9";
 constexpr std::size_t kMagicStem = 12;   // "drydem-ckpt-": the rest is the format version
 
 // The keys --resume may change; every other key must be as the checkpoint saved it.
@@ -611,6 +611,7 @@ class RunSession {
     s["neighbor_rebuilds"] = e.rebuilds();
     s["steps_per_rebuild"] =
         e.rebuilds() > 0 ? nlohmann::json(double(e.steps()) / double(e.rebuilds())) : nlohmann::json(nullptr);
+    s["neighbor_cell_searches"] = e.cell_searches();
     s["stage_seconds"] = stage_json(e, wall);
     s["max_neighbors"] = e.max_neighbors();
     nlohmann::json bounds;
@@ -667,8 +668,8 @@ class RunSession {
       parts += fmt::format("{}{} {:.0f} %", parts.empty() ? "" : ", ", name, 100 * frac[name].get<double>());
     }
     parts += fmt::format(", output and other {:.0f} %", 100 * frac["output_and_other"].get<double>());
-    log_->info("wall time by stage: {}; a neighbour rebuild every {:.1f} steps", parts,
-               e.rebuilds() > 0 ? double(e.steps()) / double(e.rebuilds()) : 0.0);
+    log_->info("wall time by stage: {}; a neighbour rebuild every {:.1f} steps, {} of {} searching the cells", parts,
+               e.rebuilds() > 0 ? double(e.steps()) / double(e.rebuilds()) : 0.0, e.cell_searches(), e.rebuilds());
     return code_;
   }
 

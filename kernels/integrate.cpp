@@ -155,6 +155,17 @@ Real second_displacement2(ParticleView p, Box box, Real first) {
   return at >= 2 ? first : below;
 }
 
+Real max_displacement2(ParticleView p, Box box) {
+  const Index n = p.n;
+  Real top = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : top)), (top), firstprivate(p, box))
+  for (Index i = 0; i < n; ++i) {
+    const Real d2 = displacement2(p, i, box);
+    top = d2 > top ? d2 : top;
+  }
+  return top;
+}
+
 KickOut kick(Features f, ParticleView p, StepParams s) {
   const Index n = p.n;
   const Real h = Real(0.5) * s.dt;

@@ -91,6 +91,14 @@ void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index
 // (Engine::rebuild), and a wet pair has neither a bridge nor a bond.
 Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
                      Real extra_above);
+// neighbor_filter (host): the list nl from an outer list built by neighbor_build at a larger
+// skin, each outer row's candidates tested as neighbor_build tests them (the same pairs, where
+// no two particles together moved farther than the outer skin less the skin since the outer
+// build, and the outer build's extra_above lies at or below this one's). Stores x0.
+Index neighbor_filter(ParticleView p, NeighborView outer, Box box, NeighborView nl, Real skin, Real extra_cut,
+                      Real extra_above);
+// The largest squared displacement since x0 (free particles and constituents alike).
+Real max_displacement2(ParticleView p, Box box);
 // Lowest and highest particle centre (the z extent of the cell grid).
 void z_range(ParticleView p, Real* lo, Real* hi);
 // A list's contact history packed to the slots that carry some (a spring or a flag bit), in

@@ -94,6 +94,42 @@ DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const In
 constexpr Index kCandChunk = 16;
 constexpr Index kNone = 3;
 
+// A candidate's group (0 touching, 1 in the reach of a bridge or bond, 2 in the skin), or kNone
+// beyond the skin or where skipped.
+DRYDEM_INLINE Index group_of(const Candidate& cj, bool skip) {
+  const Index code = 2 - Index(cj.d2 < cj.sum * cj.sum) - Index(cj.d2 < cj.reach * cj.reach);
+  return skip || !(cj.d2 < cj.rc * cj.rc) ? kNone : code;
+}
+
+// A chunk's m candidates (j_of(q)) to the row's next slots, with their groups. Every candidate is
+// written to the next slot, which advances only past one listed: no branch on a test that
+// passes for about one candidate in nine (the branch on a free slot is taken until an overflow,
+// which the host answers by building again with more slots).
+template <class J>
+DRYDEM_INLINE void list_chunk(const NeighborView& nl, Index first, Index max_nb, const Index* code, Index m,
+                              const J& j_of, Index& cnt, Index* group) {
+  for (Index q = 0; q < m; ++q) {
+    if (cnt < max_nb) {
+      nl.nbr[first + cnt] = j_of(q);
+      group[cnt] = code[q];
+    }
+    cnt += Index(code[q] != kNone);
+  }
+}
+
+// A row's listed slots put in the order of their groups: a counting sort, without branches on them.
+DRYDEM_INLINE void sort_groups(const NeighborView& nl, Index first, Index cnt, Index max_nb, const Index* group,
+                               Index* tmp) {
+  const Index m = cnt < max_nb ? cnt : max_nb;
+  Index at[3] = {0, 0, 0};
+  for (Index k = 0; k < m; ++k) {
+    at[1] += Index(group[k] == 0);
+    at[2] += Index(group[k] <= 1);
+  }
+  for (Index k = 0; k < m; ++k) tmp[at[group[k]]++] = nl.nbr[first + k];
+  for (Index k = 0; k < m; ++k) nl.nbr[first + k] = tmp[k];
+}
+
 // The cells along one axis around coordinate c: the distinct offsets -1, 0 and 1 (periodic
 // x and y, wrapped) or those inside the grid (z), as runs of consecutive coordinates.
 struct AxisRuns {
@@ -170,38 +206,103 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
                 const Index j = c0 + q;
                 const Candidate cj = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
                 // Not i itself, nor a particle of i's rigid body: never a pair.
-                const bool skip = j == i || (bi >= 0 && p.body[j] == bi) || !(cj.d2 < cj.rc * cj.rc);
-                const Index code_j = 2 - Index(cj.d2 < cj.sum * cj.sum) - Index(cj.d2 < cj.reach * cj.reach);
-                code[q] = skip ? kNone : code_j;
+                code[q] = group_of(cj, j == i || (bi >= 0 && p.body[j] == bi));
               }
-              // Every candidate is written to the next slot, which advances only past one in
-              // reach: no branch on a test that passes for about one candidate in nine (the
-              // branch on a free slot is taken until an overflow, which the host answers by
-              // building again with more slots).
-              for (Index q = 0; q < m; ++q) {
-                if (cnt < max_nb) {
-                  nl.nbr[first + cnt] = c0 + q;
-                  group[cnt] = code[q];
-                }
-                cnt += Index(code[q] != kNone);
-              }
+              list_chunk(nl, first, max_nb, code, m, [c0](Index q) { return c0 + q; }, cnt, group);
             }
           }
         }
-  // The groups in order: a counting sort, without branches on them.
-  const Index m = cnt < max_nb ? cnt : max_nb;
-  Index at[3] = {0, 0, 0};
-  for (Index k = 0; k < m; ++k) {
-    at[1] += Index(group[k] == 0);
-    at[2] += Index(group[k] <= 1);
-  }
-  for (Index k = 0; k < m; ++k) tmp[at[group[k]]++] = nl.nbr[first + k];
-  for (Index k = 0; k < m; ++k) nl.nbr[first + k] = tmp[k];
+  sort_groups(nl, first, cnt, max_nb, group, tmp);
   return cnt;
+}
+
+// A row from the outer list's row of particle i: its candidates tested as host_row tests them.
+DRYDEM_INLINE Index filter_row(const ParticleView& p, const NeighborView& outer, const Box& box, const NeighborView& nl,
+                               Real skin, Real extra_cut, Real extra_above, Index i, Index first, Index* group,
+                               Index* tmp) {
+  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+  p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
+  const Index oc = listed(outer, i), o0 = outer.row[i];
+  const Index* on = outer.nbr + o0;
+  Index cnt = 0;
+  const Index max_nb = nl.max_nb;      // a local, as in host_row
+  for (Index c0 = 0; c0 < oc; c0 += kCandChunk) {
+    const Index m = oc - c0 < kCandChunk ? oc - c0 : kCandChunk;
+    Index code[kCandChunk];
+#pragma omp simd
+    for (Index q = 0; q < m; ++q) {
+      const Candidate cj = candidate(p, box, xi, yi, zi, Ri, on[c0 + q], skin, extra_cut, extra_above);
+      code[q] = group_of(cj, false);   // the outer list holds neither i nor its body's particles
+    }
+    list_chunk(nl, first, max_nb, code, m, [on, c0](Index q) { return on[c0 + q]; }, cnt, group);
+  }
+  sort_groups(nl, first, cnt, max_nb, group, tmp);
+  return cnt;
+}
+
+// The host packs the rows: each thread takes a run of particles and puts each one's row right
+// after the last one's, from the first's i * max_nb (a run of m particles has m * max_nb slots,
+// and a row takes at most max_nb). The pair pass then streams the listed slots only. The views
+// are the threads' own copies (firstprivate: the row function's captures too), as in DRYDEM_FOR:
+// a shared one is read through a pointer, and its Index fields may alias the slots the loop
+// writes, so each store reloaded them (the demo's rebuild stage took 3.3-3.7 s instead of 2.9).
+// row(i, first, group, tmp) lists particle i's row from slot first and returns its count.
+template <class Row>
+Index host_pack_rows(NeighborView nl, Index n, Row row) {
+  Index maxc = 0;
+#pragma omp parallel reduction(max : maxc) firstprivate(nl, row)
+  {
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+    const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);
+    Index next = lo * nl.max_nb;
+    std::vector<Index> group(static_cast<std::size_t>(nl.max_nb));   // the rows' scratch
+    std::vector<Index> tmp(static_cast<std::size_t>(nl.max_nb));
+    for (Index i = lo; i < hi; ++i) {
+      const Index cnt = row(i, next, group.data(), tmp.data());
+      nl.row[i] = next;
+      nl.count[i] = cnt;
+      next += cnt < nl.max_nb ? cnt : nl.max_nb;
+      maxc = cnt > maxc ? cnt : maxc;
+    }
+  }
+  return maxc;
 }
 #endif
 
 }  // namespace
+
+#if !defined(DRYDEM_OFFLOAD)
+Index neighbor_filter(ParticleView p, NeighborView outer, Box box, NeighborView nl, Real skin, Real extra_cut,
+                      Real extra_above) {
+  return host_pack_rows(nl, p.n, [=](Index i, Index first, Index* group, Index* tmp) {
+    return filter_row(p, outer, box, nl, skin, extra_cut, extra_above, i, first, group, tmp);
+  });
+}
+#else
+// A device's row from the outer row: each candidate written to the next slot, which advances
+// only past one in reach (build_row's way).
+Index neighbor_filter(ParticleView p, NeighborView outer, Box box, NeighborView nl, Real skin, Real extra_cut,
+                      Real extra_above) {
+  const Index n = p.n;
+  Index maxc = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, outer, box, nl, skin, extra_cut, extra_above))
+  for (Index i = 0; i < n; ++i) {
+    const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+    p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
+    const Index oc = listed(outer, i), max_nb = nl.max_nb;
+    Index cnt = 0;
+    for (Index k = 0; k < oc; ++k) {
+      const Index j = outer.nbr[nb_slot(outer, i, k)];
+      const Candidate q = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
+      if (cnt < max_nb) nl.nbr[nb_slot(nl, i, cnt)] = j;
+      cnt += Index(q.d2 < q.rc * q.rc);
+    }
+    nl.count[i] = cnt;
+    maxc = cnt > maxc ? cnt : maxc;
+  }
+  return maxc;
+}
+#endif
 
 Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
                      Real extra_above) {
@@ -217,28 +318,10 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
     maxc = cnt > maxc ? cnt : maxc;
   }
 #else
-  // The host packs the rows: each thread takes a run of particles and puts each one's row
-  // right after the last one's, from the first's i * max_nb (a run of m particles has m *
-  // max_nb slots, and a row takes at most max_nb). The pair pass then streams the listed
-  // slots only. The views are the threads' own copies (firstprivate), as in DRYDEM_FOR: a
-  // shared one is read through a pointer, and its Index fields may alias the slots the loop
-  // writes, so each store reloaded them (the demo's rebuild stage took 3.3-3.7 s instead of 2.9).
-#pragma omp parallel reduction(max : maxc) firstprivate(p, g, box, cell_start, nl, skin, extra_cut, extra_above)
-  {
-    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-    const Index lo = Index((static_cast<long long>(n) * t) / nt), hi = Index((static_cast<long long>(n) * (t + 1)) / nt);
-    Index next = lo * nl.max_nb;
-    const int f = run_axis(g);
-    std::vector<Index> group(static_cast<std::size_t>(nl.max_nb));   // host_row's scratch
-    std::vector<Index> tmp(static_cast<std::size_t>(nl.max_nb));
-    for (Index i = lo; i < hi; ++i) {
-      const Index cnt = host_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, f, i, next, group.data(), tmp.data());
-      nl.row[i] = next;
-      nl.count[i] = cnt;
-      next += cnt < nl.max_nb ? cnt : nl.max_nb;
-      maxc = cnt > maxc ? cnt : maxc;
-    }
-  }
+  const int f = run_axis(g);
+  maxc = host_pack_rows(nl, n, [=](Index i, Index first, Index* group, Index* tmp) {
+    return host_row(p, g, cell_start, box, nl, skin, extra_cut, extra_above, f, i, first, group, tmp);
+  });
 #endif
   return maxc;
 }

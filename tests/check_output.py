@@ -92,6 +92,8 @@ if sorted(k for k in st if k != "fraction") == sorted(stages):
           % (st["rebuild"], s["neighbor_rebuilds"]))
 check(abs(s.get("steps_per_rebuild", 0) * s["neighbor_rebuilds"] - s["steps"]) < 1e-6 * s["steps"],
       "steps_per_rebuild is not steps / neighbor_rebuilds")
+check(1 <= s.get("neighbor_cell_searches", 0) <= s["neighbor_rebuilds"],
+      "neighbor_cell_searches %s not in [1, neighbor_rebuilds]" % s.get("neighbor_cell_searches"))
 
 with h5py.File(os.path.join(out, "run.h5"), "r") as h:
     check(h.attrs.get("complete") == 1.0, "root attribute complete != 1")

@@ -8,6 +8,7 @@
 #include <random>
 #include <set>
 #include "cell_list.hpp"
+#include "checkpoint.hpp"
 #include "test_util.hpp"
 
 using namespace drydem;
@@ -227,16 +228,26 @@ TEST(NeighborList, MatchesBruteForceAfterStepsAndReorders) {
 // before the next rebuild, and the engine rebuilds when the front passes that limit: at every
 // step every pair in contact reach is listed, and every pair in bridge reach with a dried
 // particle, while wet pairs in bridge reach but out of contact are left out.
-TEST(NeighborList, ADryingPackingListsTheBridgeReachOnlyWhereAPairCanDry) {
+namespace {
+// A 4 x 4 x 12 um packing of heavy particles (each keeps its speed, bridges or not) under a
+// front that passes through it in 400 steps of 1e-10 s, with bridges and the given skin.
+Config drying_packing_config(double skin) {
   Config c = packing_config(true, 4e-6, 4e-6);
   c.material.friction = 0;
   c.material.contact_viscosity = 0;
   c.bridge.enabled = true;
   c.drying.enabled = true;
-  c.drying.front_speed = 300;   // through the 12 um packing in the 400 steps
-  c.neighbor.skin = 2e-8;       // less than the bridges' reach
-  c.material.density = 4e9;     // particles that hardly move: only the front rebuilds the list
+  c.drying.front_speed = 300;
+  c.neighbor.skin = skin;
+  c.material.density = 4e9;
   c.time.dt = 1e-10;
+  return c;
+}
+}  // namespace
+
+TEST(NeighborList, ADryingPackingListsTheBridgeReachOnlyWhereAPairCanDry) {
+  // A skin less than the bridges' reach; particles that hardly move: only the front rebuilds.
+  const Config c = drying_packing_config(2e-8);
   Engine e(c, random_packing(300, 4e-6, 4e-6, 12e-6, 9, 0.2e-6, 0.3e-6, 0.0));
   ASSERT_GT(e.cutoff_extra(), 0);
   const long long r0 = e.rebuilds();
@@ -301,6 +312,136 @@ TEST(NeighborList, EveryPairInReachIsListedAtEveryStep) {
   }
   EXPECT_GT(e.rebuilds(), r0 + 10);
   EXPECT_GT(checked, 1000);
+}
+
+// Two-level rebuilds (Engine::rebuild): in a packing that rebuilds every few steps, the outer
+// list engages, most rebuilds filter it, and the cells are searched again only once two
+// particles together moved farther than the outer skin less the skin, or the front passed the
+// outer list's reach. Every rebuild then lists exactly the pairs within reach + skin of its
+// positions (the brute force), and at every step every pair in reach is listed. Both lists,
+// the full (each pair twice) and, on the host, the half one.
+TEST(NeighborList, TwoLevelRebuildsListThePairsTheCellsWouldAtEveryRebuild) {
+  for (const char* kind : {"full", "half"}) {
+    if (std::string(kind) == "half" && !half_list_supported()) continue;
+    Config c = packing_config(true, 5e-6, 5e-6);
+    c.neighbor.skin = 5e-9;   // rebuilt every few steps
+    c.neighbor.list = kind;
+    Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
+    long long seen = e.rebuilds(), compared = 0, checked = 0;
+    for (int step = 0; step < 300; ++step) {
+      e.step();
+      const std::set<Pair> listed = listed_pairs(e);
+      if (e.rebuilds() != seen) {
+        seen = e.rebuilds();
+        ++compared;
+        ASSERT_NO_FATAL_FAILURE(expect_same(listed, brute_force(e))) << kind << ", step " << step;
+      }
+      for (const Pair& p : brute_force(e, false)) {
+        ++checked;
+        ASSERT_TRUE(listed.count(p)) << kind << ", step " << step << ": pair " << p.first << "-" << p.second
+                                     << " in reach but not listed";
+      }
+    }
+    EXPECT_TRUE(e.two_level()) << kind;
+    EXPECT_GE(e.cell_searches(), 4) << kind;                    // the outer list was outrun
+    EXPECT_GT(e.rebuilds() - e.cell_searches(), 20) << kind;    // and filtered in between
+    EXPECT_GT(compared, 20) << kind;
+    EXPECT_GT(checked, 10000) << kind;
+  }
+}
+
+// The same while drying: the outer list gives the bridges' reach from four cells lower than the
+// rebuild that searched the cells, so the rebuilds that filter it as the front falls list every
+// pair in bridge reach with a dried particle, and the cells are searched again once the front
+// passed that; at every step that and contact reach are listed, while the wet pairs in bridge
+// reach but out of contact stay out.
+TEST(NeighborList, TwoLevelRebuildsKeepTheBridgeReachWhereAPairCanDry) {
+  Config c = drying_packing_config(5e-9);   // rebuilt every few steps at speeds up to 2 m/s
+  c.neighbor.outer_ratio = 40;              // an outer list that outlasts the front's fall by its margin
+  Engine e(c, random_packing(300, 4e-6, 4e-6, 12e-6, 9, 0.2e-6, 0.3e-6, 4.0));
+  ASSERT_GT(e.cutoff_extra(), 0);
+  long long checked = 0, left_out = 0;
+  for (int step = 0; step < 400; ++step) {
+    e.step();
+    const std::set<Pair> listed = listed_pairs(e);
+    const std::set<Pair> widest = brute_force(e);   // the bridges' reach for every pair, at the build
+    for (const Pair& p : listed) ASSERT_TRUE(widest.count(p)) << "step " << step << ": pair listed beyond its reach";
+    left_out += static_cast<long long>(widest.size() - listed.size());
+    for (const Pair& p : brute_force(e, false, e.front_z())) {
+      ++checked;
+      ASSERT_TRUE(listed.count(p)) << "step " << step << ": pair " << p.first << "-" << p.second
+                                   << " in reach (bridge reach where dried) but not listed";
+    }
+  }
+  EXPECT_TRUE(e.two_level());
+  EXPECT_GE(e.cell_searches(), 4);
+  EXPECT_GT(e.rebuilds() - e.cell_searches(), 20);
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(left_out, 1000);
+}
+
+// A checkpoint holds the outer list: an engine loaded from one goes on to the bit as the one
+// that saved it, through rebuilds that filter the outer list and those that search the cells.
+TEST(NeighborList, AResumeWithTwoLevelRebuildsIsBitwise) {
+  Config c = packing_config(true, 5e-6, 5e-6);
+  c.neighbor.skin = 5e-9;
+  const Scene s = random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0);
+  Engine a(c, s);
+  for (int i = 0; i < 100; ++i) a.step();
+  ASSERT_TRUE(a.two_level());
+  Blob blob;
+  a.save(blob);
+  Engine b(c, s);
+  BlobReader r(blob.bytes());
+  b.load(r);
+  const long long r0 = a.rebuilds(), s0 = a.cell_searches();
+  for (int step = 0; step < 200; ++step) {
+    a.step();
+    b.step();
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.snapshot(), b.snapshot(), step));
+  }
+  EXPECT_EQ(a.rebuilds(), b.rebuilds());
+  EXPECT_EQ(a.cell_searches(), b.cell_searches());
+  EXPECT_GE(a.cell_searches(), s0 + 2);
+  EXPECT_GE(a.rebuilds() - r0, a.cell_searches() - s0 + 10);
+}
+
+// Where an outer list runs out at the next rebuild (here its margin, half a skin, is less than
+// the skin the particles close between rebuilds), the rebuilds back off to one level: only the
+// first outer list and the back-off's trials (after 8, 16, 32, ... rebuilds) are built, and every
+// rebuild searches the cells and lists the brute force's pairs.
+TEST(NeighborList, TwoLevelRebuildsBackOffWhereTheOuterListRunsOutAtOnce) {
+  Config c = packing_config(true, 5e-6, 5e-6);
+  c.neighbor.skin = 5e-9;
+  c.neighbor.outer_ratio = 1.5;
+  Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
+  long long seen = e.rebuilds();
+  for (int step = 0; step < 300; ++step) {
+    e.step();
+    if (e.rebuilds() != seen) {
+      seen = e.rebuilds();
+      ASSERT_NO_FATAL_FAILURE(expect_same(listed_pairs(e), brute_force(e))) << "step " << step;
+    }
+  }
+  ASSERT_TRUE(e.two_level());
+  EXPECT_GT(e.rebuilds(), 150);
+  EXPECT_EQ(e.cell_searches(), e.rebuilds());
+  // The first and the trials after 8, 16, 32 and 64 more rebuilds (5 of the 188 rebuilds);
+  // without the back-off, one at every rebuild.
+  EXPECT_GE(e.outer_builds(), 3);
+  EXPECT_LE(e.outer_builds(), 7);
+}
+
+// neighbor.outer_ratio = 0: every rebuild searches the cells.
+TEST(NeighborList, WithoutAnOuterRatioEveryRebuildSearchesTheCells) {
+  Config c = packing_config(true, 5e-6, 5e-6);
+  c.neighbor.skin = 5e-9;
+  c.neighbor.outer_ratio = 0;
+  Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
+  for (int i = 0; i < 100; ++i) e.step();
+  EXPECT_FALSE(e.two_level());
+  EXPECT_GT(e.rebuilds(), 10);
+  EXPECT_EQ(e.cell_searches(), e.rebuilds());
 }
 
 namespace {
@@ -431,6 +572,7 @@ TEST_P(ContactHistory, SpringsFollowTheirParticlesThroughAReorder) {
 TEST_P(ContactHistory, ListsAreCutBackToTheDensestParticleWithTheSameRun) {
   Config big = peer_cut(GetParam());
   big.neighbor.max_neighbors = 64;
+  big.neighbor.outer_ratio = 0;   // one list: its bytes alone (the packing rebuilds often enough to engage two levels)
   Config small = big;
   small.neighbor.max_neighbors = 2;   // grows on overflow at the first build
   Engine a(big, make_scene(big)), b(small, make_scene(small));

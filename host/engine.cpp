@@ -287,6 +287,8 @@ void Engine::check_box_and_list() {
   if (cfg.neighbor.list == "half" && !half_list_supported())
     throw ConfigError("neighbor.list: \"half\" needs the host backend; this build offloads (use full or auto)");
   nl_.half = cfg.neighbor.list == "half" || (cfg.neighbor.list == "auto" && half_list_supported());
+  outer_.half = nl_.half;   // two-level rebuilds' outer list: the same kind, its slots only
+  outer_.history = false;
   nl_.bonds = feat_.binder;
 }
 
@@ -422,11 +424,7 @@ void Engine::rebuild() {
   }
   bool full = !two || !outer_valid_ || outer_.n() != n;
   if (two && xo_.size() != static_cast<std::size_t>(n)) {
-    xo_.assign(n, 0); yo_.assign(n, 0); zo_.assign(n, 0);
-    ident_.assign(n, 0);
-    Index* id = ident_.host_for_overwrite();
-    for (Index i = 0; i < n; ++i) id[i] = i;
-    ident_.push();
+    for (auto* a : {&xo_, &yo_, &zo_}) a->assign(n, 0);
     full = true;
   }
   // The store's view with the outer build's positions as x0 (which the outer build writes, and
@@ -462,8 +460,6 @@ void Engine::rebuild() {
   // for the new build.
   history_.pack(nl_);
   if (full && two) {
-    outer_.half = nl_.half;
-    outer_.history = false;
     const Index ow = outer_need_ > 0 ? slots_for(outer_need_) : Index(cfg_.neighbor.max_neighbors);
     if (outer_.n() != n || outer_.max_nb() < ow || outer_.max_nb() > ow + ow / 2) outer_.allocate(n, ow);
     // The extra reach from four cells lower than this build's: the front may fall that far
@@ -498,7 +494,7 @@ void Engine::rebuild() {
     nl_.allocate(n, slots_for(need));   // overflow: grow and build again
   }
   half_list_split(nl_.view(), &half_buffers_);   // the threads' shares of the new list
-  carry_history(nl_.view(), history_.view(), full ? cells_.order() : ident_.device());
+  carry_history(nl_.view(), history_.view(), full ? cells_.order() : nullptr);
   if (full && feat_.bodies) update_members();
   ++rebuilds_;
 }
@@ -955,8 +951,6 @@ void Engine::load(BlobReader& r) {
     r.get(served_); r.get(backoff_); r.get(next_backoff_);
     Index omax = 0;
     r.get(omax);
-    outer_.half = nl_.half;
-    outer_.history = false;
     outer_.allocate(n, omax);
     get_slots(r, outer_.nbr, n, omax, "the outer neighbour list"); get_array(r, outer_.count, "the outer neighbour counts");
     outer_.unpack_rows();
@@ -964,10 +958,6 @@ void Engine::load(BlobReader& r) {
       a->assign(n, 0);
       get_array(r, *a, "the outer list's positions");
     }
-    ident_.assign(n, 0);
-    Index* id = ident_.host_for_overwrite();
-    for (Index i = 0; i < n; ++i) id[i] = i;
-    ident_.push();
   }
   r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
   r.get(fixed_ratio_); r.get(fixed_ratio_bound_); r.get(fixed_ratio_step_);
@@ -977,7 +967,7 @@ std::size_t Engine::device_bytes() const {
   auto nlb = [](const NeighborList& l) {
     return l.nbr.bytes() + l.count.bytes() + l.row.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
   };
-  return store_.bytes() + nlb(nl_) + nlb(outer_) + xo_.bytes() * 3 + ident_.bytes() + history_.bytes() + cells_.bytes();
+  return store_.bytes() + nlb(nl_) + nlb(outer_) + xo_.bytes() * 3 + history_.bytes() + cells_.bytes();
 }
 
 }  // namespace drydem

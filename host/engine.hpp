@@ -193,13 +193,12 @@ class Engine {
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)
   CellList cells_;
   // Two-level rebuilds (rebuild()): the outer list, searched in the cells at neighbor.outer_ratio
-  // times the skin, its build's positions (the store's x0 is the inner list's) and extra_above,
-  // and the identity order a rebuild from it carries the history with. Engaged at the first
+  // times the skin, its build's positions (the store's x0 is the inner list's) and extra_above.
+  // A rebuild from it keeps the order (carry_history without a perm). Engaged at the first
   // rebuild the motion brings within kEngageSteps of the one before (engage_two_level; a scene
   // that rebuilds rarely never holds it).
   NeighborList outer_;
   DeviceArray<Real> xo_, yo_, zo_;
-  DeviceArray<Index> ident_;
   bool outer_on_ = false, outer_valid_ = false;
   double outer_above_ = -1e30;
   Index outer_need_ = 0;

@@ -91,7 +91,7 @@ void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index
 // (Engine::rebuild), and a wet pair has neither a bridge nor a bond.
 Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, Real skin, Real extra_cut,
                      Real extra_above);
-// neighbor_filter (host): the list nl from an outer list built by neighbor_build at a larger
+// neighbor_filter: the list nl from an outer list built by neighbor_build at a larger
 // skin, each outer row's candidates tested as neighbor_build tests them (the same pairs, where
 // no two particles together moved farther than the outer skin less the skin since the outer
 // build, and the outer build's extra_above lies at or below this one's). Stores x0.
@@ -122,7 +122,8 @@ struct HistoryView {
 Index history_count(NeighborView nl, Index* cnt);
 void history_pack(NeighborView nl, HistoryView pk);
 // Carries tangential springs and bridge flags from the old list's packed history (old
-// particle indices) into the new list; perm maps new -> old index. The new slots start empty
+// particle indices) into the new list; perm maps new -> old index (null: the same indices,
+// as after a rebuild that does not reorder). The new slots start empty
 // and each packed entry goes to its pair's slot, found among the new list's neighbours of the
 // particle that holds it there (a half list: the smaller new index, the spring negated where
 // that is the other particle); a pair no longer listed loses its history. Binder bonds travel

@@ -387,7 +387,7 @@ void carry(NeighborView nl, HistoryView old, const Index* perm) {
   // The new list's slots start empty, and each old particle's new index.
   DRYDEM_FOR(firstprivate(nl, perm, inv))
   for (Index i = 0; i < n; ++i) {
-    inv[perm[i]] = i;
+    inv[perm ? perm[i] : i] = i;   // no perm: the same order
     const Index cnt = listed(nl, i);
     for (Index k = 0; k < cnt; ++k) {
       const Index s = nb_slot(nl, i, k);

@@ -516,7 +516,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
   if (buf.size() < stride * nt) buf.resize(stride * nt);
   // Each thread's marks on cache lines of their own: the pair loop writes them at every
   // reaction, and two threads' marks on one line would pass it between the cores at each (the
-  // demo's pair stage on 2 threads took 9.2 to 13.2 s with where the heap put them).
+  // demo's pair stage on 2 threads took 9.0 to 12.6 s, as the heap placed them).
   constexpr std::size_t kLine = 64 / sizeof(Index);
   const std::size_t mstride = (static_cast<std::size_t>(blocks) + kLine - 1) / kLine * kLine;
   if (marks.size() < mstride * nt + kLine) marks.resize(mstride * nt + kLine);

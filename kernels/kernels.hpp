@@ -153,6 +153,10 @@ struct HalfBuffers {
   // one for each row), from half_list_split, which whoever builds or reads a list calls. A
   // split for another thread count or particle count is made again in pair_forces.
   std::vector<Index> split;
+  // Row i's leading pairs that run every term in the host's vector loop: its count of pairs up
+  // to the last that touched at the last pass (all of them for a new list, half_list_split).
+  // Only the speed depends on it, not the forces.
+  std::vector<Index> near;
 };
 void half_list_split(NeighborView nl, HalfBuffers* half_buffers);
 // A half list (host backend) needs half_buffers, the caller's, kept between calls; a full

@@ -155,10 +155,17 @@ DRYDEM_INLINE void binder_term(PairTerm& out, const ParticleView& p, const Neigh
 // kOne: a scene of one radius, c.r1 (the host's vector loop only): j's radius, the effective
 // radius and the bridge's constants are the scene's, computed once as the general path computes
 // them, so such a pair skips a load, two roots and four divisions for the same bits.
-template <bool kFriction, bool kRolling, bool kBridges, bool kBinder, bool kVector, bool kOne = false>
+// kApart (the vector loop's pairs past those that touched at the last pass): the contact terms
+// are left out, the spring is cleared as the vector term clears it, and out.h is the raw
+// overlap R_i + R_j - d. A pair out of contact gets the vector term's force, spring and flags
+// to the bit; one that touches after all (out.h > 0) keeps its spring and flags for the vector
+// term, which the caller then runs on it (particle_pairs).
+template <bool kFriction, bool kRolling, bool kBridges, bool kBinder, bool kVector, bool kOne = false,
+          bool kApart = false>
 DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, Index slot, Index i, Index j,
                                  const Particle& a, const Box& box, const ContactParams& c, const StepParams& s) {
   static_assert(!(kVector && kBinder), "a bond's term branches: the binder runs the scalar loop");
+  static_assert(kVector || !kApart, "a pair out of contact is left out of the contact terms in the vector loop");
   PairTerm out;
   const Vec3 d{min_image(a.r.x - p.x[j], box.lx, box.periodic_x),
                min_image(a.r.y - p.y[j], box.ly, box.periodic_y), a.r.z - p.z[j]};
@@ -189,9 +196,9 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   const Real h = sum - dist;
   // A vector runs the contact terms for every pair, out of contact on a zero overlap (no root
   // of a negative), and selects zero; the scalar loop (a device, the binder) skips them there.
-  const bool touch = h > Real(0);
+  const bool touch = !kApart && h > Real(0);
   Real fn = 0;
-  if (kVector || touch) {
+  if ((kVector && !kApart) || touch) {
     const Real hc = touch ? h : Real(0);
     const Real Reff = kOne ? c.reff1 : a.R * Rj / sum;
     const Real im = a.im + pair_inv_mass(p, j);
@@ -216,6 +223,11 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
       out.ti = touch ? -q.ai * nf : zero;
       out.tj = touch ? -q.aj * nf : zero;
     }
+  } else if (kFriction && kApart) {
+    const bool keep = h > Real(0);
+    nl.zx[slot] = keep ? nl.zx[slot] : Real(0);
+    nl.zy[slot] = keep ? nl.zy[slot] : Real(0);
+    nl.zz[slot] = keep ? nl.zz[slot] : Real(0);
   } else if (kFriction && (nl.zx[slot] != 0 || nl.zy[slot] != 0 || nl.zz[slot] != 0)) {
     nl.zx[slot] = 0; nl.zy[slot] = 0; nl.zz[slot] = 0;   // contact lost: spring deleted
   }
@@ -246,6 +258,7 @@ DRYDEM_INLINE PairTerm pair_term(const ParticleView& p, const NeighborView& nl, 
   }
   out.f += fn_total * nrm;
   if (kBinder) binder_term(out, p, nl, slot, j, a, dist, nrm, h, c, s);
+  if (kApart) out.h = h;
   return out;
 }
 
@@ -320,7 +333,7 @@ template <bool kFriction, bool kRolling, bool kBridges, bool kWall, bool kBinder
 DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl, Index i, const Box& box,
                                   const ContactParams& c, const StepParams& s, const React& react, Vec3& F,
                                   Vec3& T, Real& L, Real& hmax, Real& lmin, Index& contacts, Index& bonds,
-                                  Index& broken) {
+                                  Index& broken, Index* near = nullptr) {
   const Particle a = load(p, i, s.front_z);
   const Index cnt = listed(nl, i);
   constexpr bool kVectorLoop = vector_loop(kFriction, kRolling, kBinder);
@@ -332,33 +345,77 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
     // (max_key.hpp: clang reduces no floating-point max in a vector). In a scene of one radius
     // the key is the overlap's, divided once at the end: h / r1 is monotonic in h, so the
     // largest ratio is the largest overlap's, to the bit.
+    //
+    // A row lists its touching pairs first (host_row), and `near` (a half list's, else null)
+    // keeps each row's count of pairs up to the last that touched in its whole vectors at the
+    // last pass. The vectors up to it run every term; those after it, in a drying scene about
+    // a third of them (pairs in a bridge's reach, not in contact), only the distance and the
+    // bridge (kApart), which skip the contact terms' roots and divisions. Where one of those
+    // pairs touches after all, its vectors run again with every term, from the same spring and
+    // flags. The chunk's sums add its pairs' terms in their order, whichever loop gave them, so
+    // the forces are the same to the bit whatever `near` holds.
     constexpr Index kChunk = 16;
     const Index row = nb_slot(nl, i, 0);   // a host's row: its slots are consecutive
     Real fx = 0, fy = 0, fz = 0, tx = 0, ty = 0, tz = 0, ll = 0;
     RealKey hkey = max_key(kOne ? Real(0) : hmax);
     Index touching = 0;
+    const Index hint = near != nullptr ? near[i] : cnt;
+    Index last = 0;   // 1 + the row's last touching pair in whole vectors
     for (Index k0 = 0; k0 < cnt; k0 += kChunk) {
       const Index m = cnt - k0 < kChunk ? cnt - k0 : kChunk;
       const Index m4 = m & ~Index(kVectorWidth - 1);   // the pairs that fill whole vectors
-      Real rf[7][kChunk];
+      Real rf[10][kChunk];   // f, tj, roll (the reactions), ti
       Index rj[kChunk];
-      Real cfx = 0, cfy = 0, cfz = 0, ctx = 0, cty = 0, ctz = 0, cll = 0;   // this chunk's sums
-#pragma omp simd reduction(+ : cfx, cfy, cfz, ctx, cty, ctz, cll, touching) reduction(max : hkey)
+      const Index h0 = hint - k0;
+      Index lo = 0, hi = h0 <= 0 ? 0 : h0 >= m4 ? m4 : (h0 + kVectorWidth - 1) & ~(kVectorWidth - 1);
+      Index lastc = 0;
+      for (;;) {
+#pragma omp simd reduction(+ : touching) reduction(max : hkey, lastc)
 #pragma clang loop interleave_count(1) vectorize_width(4)   // one vector an iteration: a particle has a few pairs
+        for (Index q = lo; q < hi; ++q) {
+          const Index slot = row + k0 + q;
+          const Index j = nl.nbr[slot];
+          const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true, kOne>(p, nl, slot, i, j, a, box, c, s);
+          const RealKey key = max_key(kOne ? t.h : t.h / t.rmin);
+          hkey = key > hkey ? key : hkey;
+          const bool touch = t.h > Real(0);
+          touching += touch ? Index(1) : Index(0);
+          const Index at = touch ? q + 1 : Index(0);
+          lastc = at > lastc ? at : lastc;
+          rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
+          rf[3][q] = t.tj.x; rf[4][q] = t.tj.y; rf[5][q] = t.tj.z;
+          rf[6][q] = t.roll;
+          rf[7][q] = t.ti.x; rf[8][q] = t.ti.y; rf[9][q] = t.ti.z;
+          rj[q] = j;
+        }
+        if (hi == m4) break;
+        Index late = 0;   // a pair past hi that touches: 1 + its index
+#pragma omp simd reduction(max : late)
+#pragma clang loop interleave_count(1) vectorize_width(4)
+        for (Index q = hi; q < m4; ++q) {
+          const Index slot = row + k0 + q;
+          const Index j = nl.nbr[slot];
+          const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true, kOne, true>(p, nl, slot, i, j, a, box, c, s);
+          const Index at = t.h > Real(0) ? q + 1 : Index(0);
+          late = at > late ? at : late;
+          rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
+          rf[3][q] = 0; rf[4][q] = 0; rf[5][q] = 0;
+          rf[6][q] = 0;
+          rf[7][q] = 0; rf[8][q] = 0; rf[9][q] = 0;
+          rj[q] = j;
+        }
+        if (late == 0) break;
+        lo = hi;   // every term for the vectors past hi
+        hi = m4;
+      }
+      if (lastc > 0) last = k0 + lastc;
+      Real cfx = 0, cfy = 0, cfz = 0, ctx = 0, cty = 0, ctz = 0, cll = 0;   // this chunk's sums
+#pragma omp simd reduction(+ : cfx, cfy, cfz, ctx, cty, ctz, cll)
+#pragma clang loop interleave_count(1) vectorize_width(4)
       for (Index q = 0; q < m4; ++q) {
-        const Index slot = row + k0 + q;
-        const Index j = nl.nbr[slot];
-        const PairTerm t = pair_term<kFriction, kRolling, kBridges, false, true, kOne>(p, nl, slot, i, j, a, box, c, s);
-        cfx += t.f.x; cfy += t.f.y; cfz += t.f.z;
-        ctx += t.ti.x; cty += t.ti.y; ctz += t.ti.z;
-        cll += t.roll;
-        const RealKey key = max_key(kOne ? t.h : t.h / t.rmin);
-        hkey = key > hkey ? key : hkey;
-        touching += t.h > Real(0) ? Index(1) : Index(0);
-        rf[0][q] = t.f.x; rf[1][q] = t.f.y; rf[2][q] = t.f.z;
-        rf[3][q] = t.tj.x; rf[4][q] = t.tj.y; rf[5][q] = t.tj.z;
-        rf[6][q] = t.roll;
-        rj[q] = j;
+        cfx += rf[0][q]; cfy += rf[1][q]; cfz += rf[2][q];
+        ctx += rf[7][q]; cty += rf[8][q]; ctz += rf[9][q];
+        cll += rf[6][q];
       }
       // The last m - m4 pairs, which a vector loop leaves to a scalar copy of its body (every
       // term, every pair): the branching scalar term instead, which skips the contact terms of
@@ -366,7 +423,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
       // after the vector's, as that copy adds them, so the sums are the same to the bit.
       // The body is the vector loop's but for kVector: with the two as one inline helper
       // (the term, the sums by reference, the reaction arrays) clang 19 vectorizes only 8 of
-      // the 24 variants, so it is written out twice.
+      // the 24 variants, so it is written out again.
       for (Index q = m4; q < m; ++q) {
         const Index slot = row + k0 + q;
         const Index j = nl.nbr[slot];
@@ -405,6 +462,7 @@ DRYDEM_INLINE void particle_pairs(const ParticleView& p, const NeighborView& nl,
       hmax = from_max_key(hkey);
     }
     contacts += React::kSides * touching;
+    if (near != nullptr) near[i] = last;
   } else {
     for (Index k = 0; k < cnt; ++k) {
       const Index slot = nb_slot(nl, i, k);
@@ -521,6 +579,11 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
   const std::size_t mstride = (static_cast<std::size_t>(blocks) + kLine - 1) / kLine * kLine;
   if (marks.size() < mstride * nt + kLine) marks.resize(mstride * nt + kLine);
   Index* const mbase = marks.data() + (kLine - (reinterpret_cast<std::uintptr_t>(marks.data()) / sizeof(Index)) % kLine) % kLine;
+  // Each row's pairs that run every term in the vector loop (particle_pairs): all of them
+  // for a new list (half_list_split), then those up to the last that touched.
+  std::vector<Index>& near_rows = half_buffers->near;
+  if (near_rows.size() != static_cast<std::size_t>(n)) near_rows.assign(static_cast<std::size_t>(n), nl.max_nb);
+  Index* const near = near_rows.data();
   Real hmax = 0, lmin = kNoBondLength;
   Index contacts = 0, bonds = 0, broken = 0;
   int used = 1;
@@ -541,7 +604,7 @@ PairOut pair_kernel_half(ParticleView p, NeighborView nl, Box box, ContactParams
       Vec3 F{0, 0, 0}, T{0, 0, 0};
       Real L = 0;
       particle_pairs<kFriction, kRolling, kBridges, kWall, kBinder, kOne>(p, nl, i, box, c, s, react, F, T, L, hmax,
-                                                                           lmin, contacts, bonds, broken);
+                                                                           lmin, contacts, bonds, broken, near);
       Real* bi = b + 7 * static_cast<std::size_t>(i);
       bi[0] += F.x; bi[1] += F.y; bi[2] += F.z;
       bi[3] += T.x; bi[4] += T.y; bi[5] += T.z;
@@ -606,7 +669,10 @@ bool half_list_supported() { return !kOffload; }
 
 void half_list_split(NeighborView nl, HalfBuffers* half_buffers) {
 #if !defined(DRYDEM_OFFLOAD)
-  if (nl.half) split_rows(nl, omp_get_max_threads(), half_buffers->split);
+  if (nl.half) {
+    split_rows(nl, omp_get_max_threads(), half_buffers->split);
+    half_buffers->near.assign(static_cast<std::size_t>(nl.n), nl.max_nb);   // every pair, every term
+  }
 #else
   (void)nl;
   (void)half_buffers;

@@ -154,6 +154,7 @@ class Engine {
   BodyStore& bodies() { return bodies_; }
   Index body_count() const { return bodies_.size(); }
   NeighborList& neighbors() { return nl_; }
+  HalfBuffers& half_buffers() { return half_buffers_; }   // a half list's (pair_forces)
   const CellList& cells() const { return cells_; }   // the cell grid and order of the last cell search
   const HistoryPack& history() const { return history_; }   // as packed at the last rebuild
   // Bytes of device memory held (store, list, history, cells).

@@ -988,6 +988,52 @@ TEST(PairForces, TheOneRadiusTermGivesTheGeneralTermsBits) {
   }
 }
 
+// A CPU's vector loop runs every term for a row's pairs up to its last touching one at the
+// last pass (HalfBuffers::near), and the distance and the bridge alone for the vectors after
+// it, again with every term where one of those touches after all. The hint changes only the
+// speed: with it zero before each pass (every vector runs apart first, and each that touches
+// runs again), or past every pair (every term for every pair), each step's state, contact
+// count and largest overlap ratio are those of the kept hint, to the bit. A packing that
+// closes in (bridged, in air, with friction, rolling and damping, on the plate), of one radius
+// (the one-radius term) and of several, for 60 steps and a rebuild. The float build runs the
+// scalar loop, which has no hint.
+TEST(PairForces, TheHintOfTheLastTouchingPairChangesNoBit) {
+  if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
+  for (const double rmin : {0.25e-6, 0.2e-6}) {
+    Config c = bridged_config(true, 3e-6, 3e-6, true);
+    c.neighbor.list = "half";
+    const Scene s = random_packing(300, 3e-6, 3e-6, 3e-6, 31, rmin, 0.25e-6, 0.3);
+    Engine kept(c, s), zero(c, s), every(c, s);
+    ASSERT_GT(kept.last_pair().contacts, 100) << "the packing must overlap";
+    long long reran = 0;
+    for (int step = 0; step < 60; ++step) {
+      if (step == 30) {
+        kept.rebuild();
+        zero.rebuild();
+        every.rebuild();
+      }
+      std::vector<Index>& z = zero.half_buffers().near;
+      std::vector<Index>& a = every.half_buffers().near;
+      ASSERT_EQ(z.size(), static_cast<std::size_t>(zero.size()));
+      std::fill(z.begin(), z.end(), Index(0));
+      std::fill(a.begin(), a.end(), every.max_neighbors());
+      kept.step();
+      zero.step();
+      every.step();
+      // A row's hint after a pass is 1 + its last touching pair in whole vectors: with a zero
+      // hint, every such vector ran apart first and then again with every term.
+      for (const Index h : z) reran += h > 0;
+      ASSERT_NO_FATAL_FAILURE(expect_same_bits(kept.snapshot(), zero.snapshot(), step));
+      ASSERT_NO_FATAL_FAILURE(expect_same_bits(kept.snapshot(), every.snapshot(), step));
+      for (Engine* e : {&zero, &every}) {
+        ASSERT_EQ(kept.last_pair().contacts, e->last_pair().contacts) << "step " << step;
+        ASSERT_EQ(kept.last_pair().max_overlap_ratio, e->last_pair().max_overlap_ratio) << "step " << step;
+      }
+    }
+    if (sizeof(Real) == 8) EXPECT_GT(reran, 60 * 300 / 2) << "rows whose touching vectors ran again (of 300 a step)";
+  }
+}
+
 // The largest overlap ratio the force pass reports (it divides only where a ratio may beat the
 // largest so far) is the brute-force largest over every pair, h / min(R_i, R_j), and the plate,
 // h / R, on both lists: in a sparse packing the plate's is the largest, in a dense one a pair's.

@@ -995,12 +995,18 @@ TEST(PairForces, TheOneRadiusTermGivesTheGeneralTermsBits) {
 // runs again), or past every pair (every term for every pair), each step's state, contact
 // count and largest overlap ratio are those of the kept hint, to the bit. A packing that
 // closes in (bridged, in air, with friction, rolling and damping, on the plate), of one radius
-// (the one-radius term) and of several, for 60 steps and a rebuild. The float build runs the
-// scalar loop, which has no hint.
+// (the one-radius term) and of several, for 60 steps and a rebuild, with the printed bridge
+// law and with bridges that form only at a contact (whose flag a pair that touches late must
+// get from the rerun, not from the apart term). The float build runs the scalar loop, which
+// has no hint.
 TEST(PairForces, TheHintOfTheLastTouchingPairChangesNoBit) {
   if (!half_list_supported()) GTEST_SKIP() << "the half list is a host-backend traversal";
+  for (const bool needs_contact : {false, true})
   for (const double rmin : {0.25e-6, 0.2e-6}) {
+    SCOPED_TRACE(std::string(needs_contact ? "bridges at contacts" : "the printed law") + ", rmin " +
+                 std::to_string(rmin * 1e6) + " um");
     Config c = bridged_config(true, 3e-6, 3e-6, true);
+    c.bridge.needs_contact = needs_contact;
     c.neighbor.list = "half";
     const Scene s = random_packing(300, 3e-6, 3e-6, 3e-6, 31, rmin, 0.25e-6, 0.3);
     Engine kept(c, s), zero(c, s), every(c, s);

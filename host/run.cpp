@@ -441,10 +441,12 @@ class RunSession {
     const double sim_rate = (E().time() - mark_[0].time) / wall;
     const double left = sim_rate > 0 ? (cfg_.run.max_time - E().time()) / sim_rate : 0;
     char b[320];
-    std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s left",
+    // A run that may stop on convergence says its time left is at most that.
+    const char* bound = cfg_.run.stop_speed > 0 && left > 0 ? "at most " : "";
+    std::snprintf(b, sizeof b, "t = %.4g / %.4g s (%.1f %%), front %s, step %lld, %.3g steps/s, %.3g particle-steps/s, %s%s left",
                   E().time(), cfg_.run.max_time, 100 * frac,
                   cfg_.drying.enabled ? fmt::format("{:.4g} m", E().front_z()).c_str() : "off", E().steps(), rate,
-                  rate * double(E().size()), left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
+                  rate * double(E().size()), bound, left > 0 ? fmt::format("{:.0f} s", left).c_str() : "?");
     return std::string(b);
   }
   // The marks the rates are measured from: every 10 s log line shifts them.

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <thread>
 #include <nlohmann/json.hpp>
@@ -353,10 +354,14 @@ TEST(Output, AFullDiskStopsCleanlyAndTheRunResumesBitwise) {
 
 // The progress line goes to run.log every 10 s of wall time, and is on disk while the run goes
 // (a Slurm user tails it). Written through the file sink alone, the lines stayed in its buffer
-// and reached the disk in blocks, the last one cut mid-line.
+// and reached the disk in blocks, the last one cut mid-line. A run that may stop on
+// convergence (run.stop_speed, here one it never reaches in the test's time) gives its time
+// left to run.max_time as a bound.
 TEST(Log, ProgressLinesAreOnDiskWhileTheRunGoes) {
   const fs::path d = scratch("progress");
-  write(d / "c.toml", stack_config(1.0));   // far longer than the test waits
+  std::string cfg = stack_config(1.0);   // far longer than the test waits
+  cfg.replace(cfg.find("threads = 2\n"), 12, "threads = 2\nstop_speed = 1e-30\n");
+  write(d / "c.toml", cfg);
   const pid_t pid = spawn({"run", (d / "c.toml").string(), "--out", (d / "out").string()});
   std::string log;
   bool running = true;
@@ -371,7 +376,10 @@ TEST(Log, ProgressLinesAreOnDiskWhileTheRunGoes) {
   ASSERT_TRUE(running) << "the run ended before its first progress line";
   const size_t at = log.find("progress: ");
   ASSERT_NE(at, std::string::npos) << "no progress line in run.log after 30 s:\n" << log;
-  EXPECT_NE(log.find('\n', at), std::string::npos) << "the progress line is not complete on disk:\n" << log.substr(at);
+  const size_t end = log.find('\n', at);
+  ASSERT_NE(end, std::string::npos) << "the progress line is not complete on disk:\n" << log.substr(at);
+  const std::string line = log.substr(at, end - at);
+  EXPECT_TRUE(std::regex_search(line, std::regex(" step [0-9]+, .* particle-steps/s, at most [0-9]+ s left$"))) << line;
 }
 
 // Killed at random moments (SIGKILL: no last checkpoint; SIGTERM: one) with checkpoints every

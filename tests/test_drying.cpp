@@ -134,7 +134,7 @@ namespace {
 // through the CLI with configs/spheres.toml and the extra arguments; returns summary.json.
 nlohmann::json layer_stack_run(const std::string& name, const std::string& args) {
   namespace fs = std::filesystem;
-  const fs::path d = fs::temp_directory_path() / ("drydem-test-" + name + "-" + std::to_string(getpid()));
+  const fs::path d = drydem::test::scratch_root(name);
   fs::remove_all(d);
   fs::create_directories(d);
   const double R = 0.25e-6, a = 2 * R * 1.001, dz = 2 * R + 0.1e-6;

@@ -243,7 +243,7 @@ TEST(Filament, ImpossibleRequestsFailEarlyWithAReason) {
 
 TEST(Filament, BuildSceneWritesAReportAndFilesThatRunAgain) {
   namespace fs = std::filesystem;
-  const fs::path d = fs::temp_directory_path() / ("drydem-test-bs-" + std::to_string(getpid()));
+  const fs::path d = drydem::test::scratch_root("bs");
   fs::remove_all(d);
   fs::create_directories(d);
   std::ofstream(d / "c.toml") << "[scene]\nkind = \"filament\"\n[filament]\nlz = 15e-6\nphi_platelets = 0.1\n"

@@ -31,7 +31,7 @@ int sh(const std::string& cmd) {
 }
 
 fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("drydem-test-sweep-" + name + "-" + std::to_string(getpid()));
+  const fs::path d = drydem::test::scratch_root("sweep-" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

@@ -1,11 +1,17 @@
 // Helpers shared by the tests: a configuration with every term off, scenes built in code.
 #pragma once
 #include "drydem/constants.hpp"
+#include <gtest/gtest.h>
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
-#include <string>
+#include <filesystem>
 #include <random>
+#include <set>
+#include <string>
+#include <system_error>
 #include "config.hpp"
 #include "engine.hpp"
 #include "scene.hpp"
@@ -21,6 +27,44 @@ inline std::string binary_path() {
 inline std::string peer_data_path() {
   const char* e = std::getenv("DRYDEM_PEER_DATA");
   return e && *e ? e : DRYDEM_PEER_DATA;
+}
+
+// Scratch folders TMP/drydem-test-SUITE-PID, one set per test process (ctest runs each test in
+// a process of its own). They are removed when the process's tests pass and kept, named on
+// stderr, when one fails; DRYDEM_KEEP_TEST_FILES=1 keeps them always. scripts/test fails a
+// passing suite that leaves one behind.
+namespace detail {
+inline std::set<std::filesystem::path>& scratch_roots() {
+  static std::set<std::filesystem::path> roots;
+  return roots;
+}
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    const char* k = std::getenv("DRYDEM_KEEP_TEST_FILES");
+    const bool keep = k != nullptr && *k != '\0' && std::string(k) != "0";
+    const bool passed = ::testing::UnitTest::GetInstance()->Passed();
+    for (const auto& d : scratch_roots()) {
+      std::error_code ec;
+      if (!std::filesystem::exists(d, ec)) continue;
+      if (passed && !keep) {
+        std::filesystem::remove_all(d, ec);
+        if (ec) std::fprintf(stderr, "test files: could not remove %s: %s\n", d.c_str(), ec.message().c_str());
+      } else {
+        std::fprintf(stderr, "test files kept in %s\n", d.c_str());
+      }
+    }
+  }
+};
+inline ::testing::Environment* const kScratchCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+}  // namespace detail
+
+// TMP/drydem-test-SUITE-PID (not created): removed at the end of a passing test process.
+inline std::filesystem::path scratch_root(const std::string& suite) {
+  const std::filesystem::path d =
+      std::filesystem::temp_directory_path() / ("drydem-test-" + suite + "-" + std::to_string(getpid()));
+  detail::scratch_roots().insert(d);
+  return d;
 }
 
 using drydem::kPi;   // drydem/constants.hpp

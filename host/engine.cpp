@@ -963,11 +963,22 @@ void Engine::load(BlobReader& r) {
   r.get(fixed_ratio_); r.get(fixed_ratio_bound_); r.get(fixed_ratio_step_);
 }
 
+std::vector<std::pair<std::string, std::size_t>> Engine::device_bytes_parts() const {
+  auto index = [](const NeighborList& l) { return l.nbr.bytes() + l.count.bytes() + l.row.bytes(); };
+  auto rest = [](const NeighborList& l) { return l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8; };
+  return {{"store", store_.bytes()},
+          {"list_indices", index(nl_)},
+          {"list_springs", nl_.zx.bytes() * 3},
+          {"list_flags_bonds", nl_.flag.bytes() + nl_.bl.bytes() * 8},
+          {"outer_list", index(outer_) + rest(outer_) + xo_.bytes() * 3},
+          {"history", history_.bytes()},
+          {"cells", cells_.bytes()}};
+}
+
 std::size_t Engine::device_bytes() const {
-  auto nlb = [](const NeighborList& l) {
-    return l.nbr.bytes() + l.count.bytes() + l.row.bytes() + l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8;
-  };
-  return store_.bytes() + nlb(nl_) + nlb(outer_) + xo_.bytes() * 3 + history_.bytes() + cells_.bytes();
+  std::size_t b = 0;
+  for (const auto& [name, bytes] : device_bytes_parts()) b += bytes;
+  return b;
 }
 
 }  // namespace drydem

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 #include "cell_list.hpp"
 #include "checkpoint.hpp"
 #include "config.hpp"
@@ -157,8 +159,11 @@ class Engine {
   HalfBuffers& half_buffers() { return half_buffers_; }   // a half list's (pair_forces)
   const CellList& cells() const { return cells_; }   // the cell grid and order of the last cell search
   const HistoryPack& history() const { return history_; }   // as packed at the last rebuild
-  // Bytes of device memory held (store, list, history, cells).
+  // Bytes of device memory held (store, list, history, cells), and the same by part: the store,
+  // the list's indices (slots, counts, rows), its springs, its flags and bond lengths, the outer
+  // list with its positions, the packed history, the cells. The parts add up to the whole.
   std::size_t device_bytes() const;
+  std::vector<std::pair<std::string, std::size_t>> device_bytes_parts() const;
 
  private:
   StepParams step_params() const;

@@ -594,6 +594,23 @@ TEST_P(ContactHistory, ListsAreCutBackToTheDensestParticleWithTheSameRun) {
   EXPECT_GT(a.history().bytes(), pack0);
   EXPECT_EQ(bytes0 - a.device_bytes() + (a.history().bytes() - pack0),
             std::size_t(64 - a.max_neighbors()) * (sizeof(Index) + 3 * sizeof(Real) + 1) * a.size());
+  // The same bytes by part (throughput's device_bytes_parts): the slots' indices with each row's
+  // count and start, their springs, their flags, no outer list; the parts add up to the whole.
+  std::map<std::string, std::size_t> part;
+  std::size_t sum = 0;
+  for (const auto& [name, bytes] : a.device_bytes_parts()) {
+    part[name] = bytes;
+    sum += bytes;
+  }
+  const std::size_t n = a.size(), slots = n * std::size_t(a.max_neighbors());
+  EXPECT_EQ(part.size(), 7u);
+  EXPECT_EQ(sum, a.device_bytes());
+  EXPECT_EQ(part["list_indices"], (slots + 2 * n) * sizeof(Index));
+  EXPECT_EQ(part["list_springs"], slots * 3 * sizeof(Real));
+  EXPECT_EQ(part["list_flags_bonds"], slots);
+  EXPECT_EQ(part["outer_list"], 0u);
+  EXPECT_EQ(part["history"], a.history().bytes());
+  EXPECT_EQ(part["store"], a.store().bytes());
   EXPECT_EQ(springs(a), springs(b));
   const Snapshot qa = a.snapshot(), qb = b.snapshot();
   EXPECT_EQ(qa.fx, qb.fx);

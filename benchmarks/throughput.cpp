@@ -5,7 +5,6 @@
 // Workloads (--scene, repeatable):
 //   peer       the CSV as it is (19,712 spheres, 18 x 25 um periodic box)
 //   dense-1e4  the CSV cut at the height that leaves 10,000 spheres (scene.max_z)
-//   dense-3e3  the cut that leaves 3,110 spheres, the demo's count of DEM particles
 //   dense-1e5  5 x 1 tiles of the CSV (98,560 spheres)
 //   dense-2e5  2 x 5 tiles (197,120 spheres), dense-5e5 5 x 5 tiles (492,800)
 //   dense-1e6  7 x 7 tiles of the CSV (965,888 spheres); not in the default set
@@ -62,9 +61,6 @@ const std::vector<Workload>& workloads() {
   static const std::vector<Workload> w = {
       {"peer", 1, 1, 0, 500},
       {"dense-1e4", 1, 1, 10000, 500},
-      // As many spheres as configs/demo.toml has DEM particles: a drying scene against a dense
-      // packing at the same count (the speed issue's goal 2).
-      {"dense-3e3", 1, 1, 3110, 500},
       {"dense-1e5", 5, 1, 0, 500},
       {"dense-1e6", 7, 7, 0, 100},
       // Between them, for the cost against the memory in use (1.7 and 4.3 x 10^8 bytes).

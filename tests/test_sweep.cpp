@@ -152,10 +152,12 @@ TEST(Sweep, ABadValueFailsOneRunAndTheOthersGoOn) {
 
 TEST(Sweep, AnInterruptedSweepResumesItsRuns) {
   const fs::path d = scratch("resume");
-  // Two runs of a few seconds, one at a time (time.safety 0.02, finer than the default, so
-  // that they last long enough); SIGTERM while the first runs.
+  // Two runs of over a second each here, one at a time (time.safety 0.02, finer than the
+  // default, so that they last long enough); SIGTERM 0.15 s after the first one's log appears,
+  // while it steps. (With 3e-6 s and 0.8 s, a quiet hour here finished the first run in 0.8 s
+  // and the signal found the second one setting up, with no checkpoint yet.)
   std::ofstream(d / "s.toml") << "base = \"" << kBase << "\"\njobs = 1\n[grid]\nmaterial.friction = [0.1, 0.2]\n"
-                              << "[set]\nrun.max_time = 3e-6\nrun.threads = 2\ntime.safety = 0.02\n";
+                              << "[set]\nrun.max_time = 6e-6\nrun.threads = 2\ntime.safety = 0.02\n";
   const std::string cmd = binary_path() + " sweep " + (d / "s.toml").string() + " --out " + (d / "out").string();
   const pid_t pid = fork();
   if (pid == 0) {
@@ -163,15 +165,14 @@ TEST(Sweep, AnInterruptedSweepResumesItsRuns) {
     _exit(127);
   }
   const fs::path log = d / "out" / "friction-0.1" / "run.log";
-  for (int k = 0; k < 300 && !fs::exists(log); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  for (int k = 0; k < 3000 && !fs::exists(log); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
   kill(pid, SIGTERM);   // the sweep itself (sh exec'd it): it passes SIGTERM on to its run
   int st = 0;
   waitpid(pid, &st, 0);
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 5) << "the sweep reports the interruption";
-  // The run that was going when the signal came has a checkpoint (the first, unless it had
-  // finished already on a fast machine).
+  // The run that was going when the signal came has a checkpoint (the first).
   std::string stopped;
   for (const char* r : {"friction-0.1", "friction-0.2"})
     if (fs::exists(d / "out" / r / "checkpoint.bin")) stopped = r;

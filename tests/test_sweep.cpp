@@ -323,16 +323,17 @@ int wait_exit(pid_t pid) {
 }
 
 bool wait_for(const fs::path& p) {
-  for (int k = 0; k < 300 && !fs::exists(p); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  for (int k = 0; k < 3000 && !fs::exists(p); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   return fs::exists(p);
 }
 }  // namespace
 
 TEST(Sweep, TheTimeLimitWarningCheckpointsTheRunAndTheTaskRequeuesItselfAndResumes) {
   const fs::path d = scratch("timelimit");
-  // One run of a few seconds (time.safety 0.02 as in AnInterruptedSweepResumesItsRuns).
+  // One run of over a second here (time.safety 0.02 and 6e-6 s, as in
+  // AnInterruptedSweepResumesItsRuns), signalled 0.2 s after its log appears.
   std::ofstream(d / "s.toml") << "base = \"" << kBase << "\"\ncpus_per_task = 2\n[grid]\nmaterial.friction = [0.1]\n"
-                              << "[set]\nrun.max_time = 3e-6\ntime.safety = 0.02\n";
+                              << "[set]\nrun.max_time = 6e-6\ntime.safety = 0.02\n";
   ASSERT_EQ(sh(binary_path() + " sweep " + (d / "s.toml").string() + " --out " + (d / "out").string() +
                " --scripts-only"), 0);
   const fs::path bin = fakes(d);

@@ -965,12 +965,13 @@ void Engine::load(BlobReader& r) {
 
 std::vector<std::pair<std::string, std::size_t>> Engine::device_bytes_parts() const {
   auto index = [](const NeighborList& l) { return l.nbr.bytes() + l.count.bytes() + l.row.bytes(); };
-  auto rest = [](const NeighborList& l) { return l.zx.bytes() * 3 + l.flag.bytes() + l.bl.bytes() * 8; };
+  auto springs = [](const NeighborList& l) { return l.zx.bytes() * 3; };
+  auto flags = [](const NeighborList& l) { return l.flag.bytes() + l.bl.bytes() * 8; };
   return {{"store", store_.bytes()},
           {"list_indices", index(nl_)},
-          {"list_springs", nl_.zx.bytes() * 3},
-          {"list_flags_bonds", nl_.flag.bytes() + nl_.bl.bytes() * 8},
-          {"outer_list", index(outer_) + rest(outer_) + xo_.bytes() * 3},
+          {"list_springs", springs(nl_)},
+          {"list_flags_bonds", flags(nl_)},
+          {"outer_list", index(outer_) + springs(outer_) + flags(outer_) + xo_.bytes() * 3},
           {"history", history_.bytes()},
           {"cells", cells_.bytes()}};
 }

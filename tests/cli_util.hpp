@@ -31,16 +31,6 @@ inline Result shell(const std::string& cmd) {
 // `drydem ARGS` (the binary under test).
 inline Result run_cli(const std::string& args) { return shell(binary_path() + " " + args); }
 
-// An empty folder TMP/drydem-test-SUITE-PID/NAME (removed when the process's tests pass:
-// scratch_root).
-inline std::filesystem::path scratch_dir(const std::string& suite, const std::string& name) {
-  namespace fs = std::filesystem;
-  fs::path d = scratch_root(suite) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
 inline void write_file(const std::filesystem::path& p, const std::string& text) { std::ofstream(p) << text; }
 
 inline std::string read_file(const std::filesystem::path& p) {

@@ -134,9 +134,7 @@ namespace {
 // through the CLI with configs/spheres.toml and the extra arguments; returns summary.json.
 nlohmann::json layer_stack_run(const std::string& name, const std::string& args) {
   namespace fs = std::filesystem;
-  const fs::path d = drydem::test::scratch_root(name);
-  fs::remove_all(d);
-  fs::create_directories(d);
+  const fs::path d = drydem::test::scratch_dir("drying", name);
   const double R = 0.25e-6, a = 2 * R * 1.001, dz = 2 * R + 0.1e-6;
   {
     std::ofstream csv(d / "layers.csv");

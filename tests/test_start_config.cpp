@@ -243,9 +243,7 @@ TEST(Filament, ImpossibleRequestsFailEarlyWithAReason) {
 
 TEST(Filament, BuildSceneWritesAReportAndFilesThatRunAgain) {
   namespace fs = std::filesystem;
-  const fs::path d = drydem::test::scratch_root("bs");
-  fs::remove_all(d);
-  fs::create_directories(d);
+  const fs::path d = drydem::test::scratch_dir("start-config", "build-scene");
   std::ofstream(d / "c.toml") << "[scene]\nkind = \"filament\"\n[filament]\nlz = 15e-6\nphi_platelets = 0.1\n"
                                  "phi_spheres = 0.2\n[run]\nmax_steps = 3\nmax_time = 1\nprogress = false\n";
   auto sh = [](const std::string& cmd) {

@@ -30,12 +30,7 @@ int sh(const std::string& cmd) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = drydem::test::scratch_root("sweep-" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch(const std::string& name) { return drydem::test::scratch_dir("sweep", name); }
 
 std::string read(const fs::path& p) {
   std::ifstream in(p);

@@ -67,6 +67,14 @@ inline std::filesystem::path scratch_root(const std::string& suite) {
   return d;
 }
 
+// An empty folder TMP/drydem-test-SUITE-PID/NAME (removed with its root: scratch_root).
+inline std::filesystem::path scratch_dir(const std::string& suite, const std::string& name) {
+  const std::filesystem::path d = scratch_root(suite) / name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
 using drydem::kPi;   // drydem/constants.hpp
 constexpr double kR = 0.25e-6;      // the paper's DEM radius, m
 constexpr double kRho = 4000;       // kg/m^3

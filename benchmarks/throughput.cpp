@@ -208,10 +208,11 @@ double median(std::vector<double> v) {
 }
 
 json run_workload(const Workload& w, const std::string& data, int steps, int warmup, int repeats,
-                  const std::string& list) {
+                  const std::string& list, double skin_max_ratio) {
   json r;
   r["scene"] = w.name;
   r["list"] = list;
+  r["skin_max_ratio"] = skin_max_ratio;
   r["backend"] = DRYDEM_BACKEND_NAME;
   r["precision"] = sizeof(drydem::Real) == 8 ? "double" : "float";
   r["threads"] = omp_get_max_threads();
@@ -222,6 +223,7 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
 
   drydem::Config cfg = peer_config(data);
   cfg.neighbor.list = list;
+  cfg.neighbor.skin_max_ratio = skin_max_ratio;
   cfg.scene.tile_x = w.tile_x;
   cfg.scene.tile_y = w.tile_y;
   if (w.keep > 0) cfg.scene.max_z = cut_height(drydem::read_scene_csv(data), w.keep);
@@ -386,6 +388,11 @@ int main(int argc, char** argv) {
   app.add_option("--list", list, "neighbour list: full (the device's, one thread a particle), half (host only) or auto")
       ->check(CLI::IsMember({"full", "half", "auto"}))
       ->capture_default_str();
+  double skin_max_ratio = 1;
+  app.add_option("--skin-max-ratio", skin_max_ratio,
+                 "neighbor.skin_max_ratio (default 1: one skin for every particle, as the peers have)")
+      ->check(CLI::Range(1.0, 1e6))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   if (threads > 0) omp_set_num_threads(threads);
@@ -405,7 +412,7 @@ int main(int argc, char** argv) {
                                  [&](const Workload& w) { return w.name == name; });
     const int s = steps > 0 ? steps : it->default_steps;
     try {
-      out["results"].push_back(run_workload(*it, data, s, warmup, repeats, list));
+      out["results"].push_back(run_workload(*it, data, s, warmup, repeats, list, skin_max_ratio));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "throughput: %s: error: %s\n", name.c_str(), e.what());
       out["results"].push_back({{"scene", name}, {"error", e.what()}});

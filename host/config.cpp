@@ -292,7 +292,13 @@ void add_config_options(CLI::App& app, Config& c) {
       ->check(number_check("in (0, 1]", [](double v) { return v > 0 && v <= 1; }));
   opt("--time.dt_max", c.time.dt_max, "ceiling of the adaptive step, s")->check(kPositive);
   flag("--time.paper_rule", c.time.paper_rule, "include the paper's dt = sqrt(min R / |a_max|)");
-  opt("--neighbor.skin", c.neighbor.skin, "Verlet skin, m")->check(kPositive);
+  opt("--neighbor.skin", c.neighbor.skin, "Verlet skin, m (a slow particle's, where neighbor.skin_max_ratio > 1)")->check(kPositive);
+  opt("--neighbor.skin_max_ratio", c.neighbor.skin_max_ratio,
+      "a particle's skin grows with its speed up to this many times neighbor.skin (1: one skin for every particle)")
+      ->check(number_check("at least 1", [](double v) { return v >= 1; }));
+  opt("--neighbor.skin_steps", c.neighbor.skin_steps,
+      "a particle's skin at a build: twice what it would move in this many steps at the rate it moved since the last build, within neighbor.skin and its maximum")
+      ->check(kPositive);
   opt("--neighbor.max_neighbors", c.neighbor.max_neighbors, "neighbour slots per particle for the first build (later: the densest particle's neighbours + 1/8 + 2)")->check(kAtLeastOne);
   opt("--neighbor.list", c.neighbor.list, "neighbour list: full, half (host backend only) or auto (half on the host)")
       ->check(CLI::IsMember({"auto", "full", "half"}));

@@ -119,7 +119,9 @@ struct TimeConfig {
 };
 
 struct NeighborConfig {
-  double skin = 5e-8;                // m
+  double skin = 5e-8;                // m: every particle's skin, or a slow one's (skin_max_ratio)
+  double skin_max_ratio = 3;         // a fast particle's skin: up to this many times skin (1: one skin)
+  double skin_steps = 40;            // a particle's skin lasts this many steps at the rate it moved
   int max_neighbors = 32;            // slots per particle for the first build (then sized to the densest)
   std::string list = "auto";         // full, half (host backend only) or auto (half on the host)
   double outer_ratio = 8;            // the outer list's skin / skin (two-level rebuilds); 0: one level

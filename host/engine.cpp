@@ -397,25 +397,48 @@ StepParams Engine::step_params() const {
   return s;
 }
 
+// The largest half skin a particle gets: skin_max_ratio times half the skin, less where a
+// periodic box would not hold twice the largest reach (never less than half the skin: the
+// configuration check asks the box to hold that).
+double Engine::half_skin_cap() const {
+  const double skin = cfg_.neighbor.skin;
+  double h = 0.5 * cfg_.neighbor.skin_max_ratio * skin;
+  if (cfg_.box.periodic) h = std::min(h, 0.5 * (0.5 * std::min(cfg_.box.lx, cfg_.box.ly) - 2 * rmax_ - extra_cut_));
+  return std::max(h, 0.5 * skin);
+}
+
 void Engine::rebuild() {
   const Index n = store_.size();
   const double skin = cfg_.neighbor.skin;
-  const double cell_in = 2 * rmax_ + extra_cut_ + skin;   // the list's reach
+  // Each particle's skin for this build: twice what it would move in neighbor.skin_steps steps
+  // at the rate it moved since the last build, within [skin, skin_max_ratio skin] and what a
+  // periodic box leaves (half_skin_cap). The particles that closed the last list get skins that
+  // outlast more steps; the slow ones, and those that only rattle in place, keep the list short.
+  // The list holds while no two particles' displacements exceed their half skins' sum
+  // (skin_overrun). The first build gives every particle the skin.
+  const double life = time_ - build_time_;   // since the last build (none yet: every skin is the skin)
+  const double factor = build_time_ >= 0 && life > 0 ? cfg_.neighbor.skin_steps * dt_ / life : 0.0;
+  const double hs_max = set_half_skins(store_.view(), box_, Real(0.5 * skin), Real(half_skin_cap()), Real(factor));
+  build_time_ = time_;
+  const double cell_in = 2 * rmax_ + extra_cut_ + 2 * hs_max;   // the list's largest reach
   // The bridges' and bonds' reach only where a pair can be dried before the next rebuild: the
   // front may fall by a margin of four cells (then step() rebuilds), a particle rise by a skin.
   // Below, wet pairs are listed at contact reach, as in a scene without bridges.
   const double above = extra_cut_ > 0 ? front_z() - 4 * cell_in : -kFar;
-  // Two-level rebuilds (engage_two_level): an outer list at skin_out is built from the cells, and
-  // a rebuild lists the pairs in reach of its candidates, far fewer than the cells' (the same
-  // pairs: no pair outside the outer list can come within reach + skin while no two particles
-  // together moved more than skin_out - skin since its build, and the outer list gave the extra
-  // reach from at or below this build's extra_above). The cells are searched again, and the
-  // store reordered, once either no longer holds.
+  // Two-level rebuilds (engage_two_level): an outer list is built from the cells with each
+  // particle's half skin widened by a margin M = (skin_out - skin) / 2 (hso_i = hs_i + M), and a
+  // rebuild lists the pairs in reach of its candidates, far fewer than the cells' (the same
+  // pairs: a pair within reach + hs'_i + hs'_j now, with the new half skins hs', was within
+  // reach + hs'_i + hs'_j + U_i + U_j at the outer build (U: the displacements since), so in the
+  // outer list while no two particles' U_i + hs'_i - hso_i add up to more than 0, and the outer
+  // list gave the extra reach from at or below this build's extra_above). The cells are searched
+  // again, and the store reordered, once either no longer holds.
   // Where the outer lists run out within kMinServed rebuilds (particles that each step move
   // a good part of the outer skin), the rebuilds back off to one level for kFirstBackoff
   // rebuilds, doubling up to kMaxBackoff while they keep running out.
   const double skin_out = cfg_.neighbor.outer_ratio * skin;
-  const double reach_out = 2 * rmax_ + extra_cut_ + skin_out;
+  const double margin = 0.5 * (skin_out - skin);
+  const double reach_out = 2 * rmax_ + extra_cut_ + 2 * (hs_max + margin);
   bool two = outer_on_;   // this rebuild: two levels
   if (two && backoff_ > 0) {
     --backoff_;
@@ -424,21 +447,20 @@ void Engine::rebuild() {
   }
   bool full = !two || !outer_valid_ || outer_.n() != n;
   if (two && xo_.size() != static_cast<std::size_t>(n)) {
-    for (auto* a : {&xo_, &yo_, &zo_}) a->assign(n, 0);
+    for (auto* a : {&xo_, &yo_, &zo_, &hso_}) a->assign(n, 0);
     full = true;
   }
   // The store's view with the outer build's positions as x0 (which the outer build writes, and
-  // the displacements since it are taken from).
+  // the displacements since it are taken from) and its half skins.
   const auto outer_view = [&] {
     ParticleView po = store_.view();
     po.x0 = xo_.device(); po.y0 = yo_.device(); po.z0 = zo_.device();
+    po.hs = hso_.device();
     return po;
   };
   if (!full) {
-    const ParticleView po = outer_view();
-    const Real d1 = max_displacement2(po, box_);
-    const double moved = std::sqrt(double(d1)) + std::sqrt(double(second_displacement2(po, box_, d1)));
-    full = !(moved <= skin_out - skin) || above < outer_above_;   // a non-finite displacement too
+    const Real over = skin_overrun(outer_view(), box_, store_.hs.device());
+    full = !(over <= Real(0)) || above < outer_above_;   // a non-finite displacement too
     if (full && served_ < kMinServed) {   // it ran out: back off
       backoff_ = next_backoff_;
       next_backoff_ = std::min(2 * next_backoff_, kMaxBackoff);
@@ -465,8 +487,9 @@ void Engine::rebuild() {
     // The extra reach from four cells lower than this build's: the front may fall that far
     // before the cells are searched again.
     outer_above_ = extra_cut_ > 0 ? above - 4 * cell_in : -kFar;
+    widen_half_skins(store_.hs.device(), hso_.device(), Real(margin), n);
     for (;;) {
-      const Index need = neighbor_build(outer_view(), cells_.view(), box_, outer_.view(), Real(skin_out),
+      const Index need = neighbor_build(outer_view(), cells_.view(), box_, outer_.view(), Real(2 * (hs_max + margin)),
                                         Real(extra_cut_), Real(outer_above_));
       outer_need_ = need;
       if (need <= outer_.max_nb()) break;
@@ -485,9 +508,9 @@ void Engine::rebuild() {
   if (nl_.n() != n || nl_.max_nb() < want || nl_.max_nb() > want + want / 2) nl_.allocate(n, want);
   extra_above_ = above;
   for (;;) {
-    const Index need = two ? neighbor_filter(store_.view(), outer_.view(), box_, nl_.view(), Real(skin),
+    const Index need = two ? neighbor_filter(store_.view(), outer_.view(), box_, nl_.view(), Real(2 * hs_max),
                                              Real(extra_cut_), Real(extra_above_))
-                           : neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(skin),
+                           : neighbor_build(store_.view(), cells_.view(), box_, nl_.view(), Real(2 * hs_max),
                                             Real(extra_cut_), Real(extra_above_));
     last_need_ = need;
     if (need <= nl_.max_nb()) break;
@@ -504,7 +527,7 @@ void Engine::rebuild() {
 // skin exceeds the skin and a periodic box holds the outer reach twice.
 void Engine::engage_two_level() {
   const double skin = cfg_.neighbor.skin, skin_out = cfg_.neighbor.outer_ratio * skin;
-  const double reach_out = 2 * rmax_ + extra_cut_ + skin_out;
+  const double reach_out = 2 * rmax_ + extra_cut_ + 2 * half_skin_cap() + skin_out - skin;
   if (!outer_on_ && skin_out > skin && last_rebuild_step_ >= 0 && steps_ - last_rebuild_step_ < kEngageSteps &&
       (!cfg_.box.periodic || (cfg_.box.lx >= 2 * reach_out && cfg_.box.ly >= 2 * reach_out)))
     outer_on_ = true;
@@ -673,15 +696,14 @@ void Engine::step() {
     lap(Stage::Bodies);
   }
   time_ += dt_;
-  // Rebuild once two particles together may have closed the skin: the largest and the second
-  // largest displacement since the last build add up to more than it (a pair's distance changed
-  // by at most the sum of its two displacements). The second is looked for only when the largest
-  // passes half the skin, so a step that cannot rebuild pays nothing. A non-finite displacement
-  // skips it: the kick below finds the bad particle and stops the run.
-  const double skin = cfg_.neighbor.skin;
-  if (std::isfinite(double(disp2)) && disp2 > Real(0.25 * skin * skin)) {
-    const double d1 = std::sqrt(double(disp2));
-    if (d1 >= skin || d1 + std::sqrt(double(second_displacement2(store_.view(), box_, disp2))) > skin) {
+  // Rebuild once two particles together may have closed their skins: the two largest excesses
+  // of a displacement since the last build over its particle's half skin add up to more than 0
+  // (a pair was listed within reach + hs_i + hs_j, and its distance changed by at most the sum
+  // of its two displacements). The drift returns the largest max(0, u_i^2 - hs_i^2), so a step
+  // where no particle passed its half skin pays nothing more. A non-finite displacement skips
+  // it: the kick below finds the bad particle and stops the run.
+  if (std::isfinite(double(disp2)) && disp2 > Real(0)) {
+    if (skin_overrun(store_.view(), box_) > Real(0)) {
       engage_two_level();
       rebuild();
     }
@@ -902,7 +924,7 @@ void Engine::save(Blob& b) {
     put_array(b, bodies_.members);
   }
   b.put(front_start_); b.put(time_); b.put(dt_); b.put(steps_); b.put(rebuilds_); b.put(stage_s_);
-  b.put(extra_above_);
+  b.put(extra_above_); b.put(build_time_);
   // The outer list (two-level rebuilds), whose candidates' order the next rebuilds keep.
   b.put(outer_on_); b.put(last_rebuild_step_); b.put(cell_searches_); b.put(outer_builds_);
   if (outer_on_) {
@@ -910,7 +932,7 @@ void Engine::save(Blob& b) {
     b.put(served_); b.put(backoff_); b.put(next_backoff_);
     b.put(outer_.max_nb());
     put_slots(b, outer_.nbr, outer_); put_array(b, outer_.count);
-    put_array(b, xo_); put_array(b, yo_); put_array(b, zo_);
+    put_array(b, xo_); put_array(b, yo_); put_array(b, zo_); put_array(b, hso_);
   }
   b.put(kick_); b.put(pair_); b.put(bound_counts_); b.put(last_bound_);
   b.put(fixed_ratio_); b.put(fixed_ratio_bound_); b.put(fixed_ratio_step_);
@@ -944,7 +966,7 @@ void Engine::load(BlobReader& r) {
     get_array(r, bodies_.members, "the body members");
   }
   r.get(front_start_); r.get(time_); r.get(dt_); r.get(steps_); r.get(rebuilds_); r.get(stage_s_);
-  r.get(extra_above_);
+  r.get(extra_above_); r.get(build_time_);
   r.get(outer_on_); r.get(last_rebuild_step_); r.get(cell_searches_); r.get(outer_builds_);
   if (outer_on_) {
     r.get(outer_valid_); r.get(outer_above_); r.get(outer_need_);
@@ -954,9 +976,9 @@ void Engine::load(BlobReader& r) {
     outer_.allocate(n, omax);
     get_slots(r, outer_.nbr, n, omax, "the outer neighbour list"); get_array(r, outer_.count, "the outer neighbour counts");
     outer_.unpack_rows();
-    for (auto* a : {&xo_, &yo_, &zo_}) {
+    for (auto* a : {&xo_, &yo_, &zo_, &hso_}) {
       a->assign(n, 0);
-      get_array(r, *a, "the outer list's positions");
+      get_array(r, *a, "the outer list's positions and half skins");
     }
   }
   r.get(kick_); r.get(pair_); r.get(bound_counts_); r.get(last_bound_);
@@ -971,7 +993,7 @@ std::vector<std::pair<std::string, std::size_t>> Engine::device_bytes_parts() co
           {"list_indices", index(nl_)},
           {"list_springs", springs(nl_)},
           {"list_flags_bonds", flags(nl_)},
-          {"outer_list", index(outer_) + springs(outer_) + flags(outer_) + xo_.bytes() * 3},
+          {"outer_list", index(outer_) + springs(outer_) + flags(outer_) + xo_.bytes() * 4},
           {"history", history_.bytes()},
           {"cells", cells_.bytes()}};
 }

@@ -175,6 +175,8 @@ class Engine {
   void check_derived(const Scene& sc);
   void update_members();
   void engage_two_level();
+  double build_time_ = -1;   // the time of the last neighbour build (-1: none yet)
+  double half_skin_cap() const;   // the largest half skin a particle gets (rebuild)
   void setup_bodies(const Scene& scene, Index first);
   // The constructor's steps, in order.
   Index count_particles(const Scene& sc) const;
@@ -198,13 +200,14 @@ class Engine {
   Real drag_r1_ = -1, drag_im1_ = 0;   // free spheres of one radius, and their inverse mass (StepParams)
   double dt_drag_bodies_ = 0;   // 0.5 x the fastest body drag relaxation time (explicit drag)
   CellList cells_;
-  // Two-level rebuilds (rebuild()): the outer list, searched in the cells at neighbor.outer_ratio
-  // times the skin, its build's positions (the store's x0 is the inner list's) and extra_above.
+  // Two-level rebuilds (rebuild()): the outer list, searched in the cells with each particle's
+  // half skin widened by (neighbor.outer_ratio - 1) half skins, its build's positions (the
+  // store's x0 is the inner list's), half skins and extra_above.
   // A rebuild from it keeps the order (carry_history without a perm). Engaged at the first
   // rebuild the motion brings within kEngageSteps of the one before (engage_two_level; a scene
   // that rebuilds rarely never holds it).
   NeighborList outer_;
-  DeviceArray<Real> xo_, yo_, zo_;
+  DeviceArray<Real> xo_, yo_, zo_, hso_;   // its build's positions and half skins
   bool outer_on_ = false, outer_valid_ = false;
   double outer_above_ = -1e30;
   Index outer_need_ = 0;

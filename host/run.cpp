@@ -139,7 +139,10 @@ struct LoopState {
 // bond counts.
 // v8: the neighbour list's wet limit (Engine::extra_above_, below which pairs lack the bridges'
 // reach), and the slot arrays always in the device's order.
-constexpr char kMagic[16] = "drydem-ckpt-v9";
+// v9: the outer list of two-level rebuilds and its state.
+// v10: each particle's half skin (ParticleStore::hs, the neighbour list's skins grow with the
+// particles' speeds) and the outer list's.
+constexpr char kMagic[16] = "drydem-ckpt-v10";
 constexpr std::size_t kMagicStem = 12;   // "drydem-ckpt-": the rest is the format version
 
 // The keys --resume may change; every other key must be as the checkpoint saved it.

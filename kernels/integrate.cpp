@@ -9,6 +9,7 @@
 // The tangential spring grows with the mid-step velocity, which is the midpoint rule for its
 // length and second order as it stands.
 #include <cmath>
+#include <limits>
 #include "contact_rolling.hpp"
 #include "drag.hpp"
 #include "drydem/offload.hpp"
@@ -96,7 +97,7 @@ DRYDEM_INLINE void kick_drift_one(const ParticleView& p, Index i, const Box& box
     p.x[i] = x; p.y[i] = y;
     p.z[i] += dt * p.vz[i];
   }
-  const RealKey d2 = free ? max_key(displacement2(p, i, box)) : RealKey(0);
+  const RealKey d2 = free ? max_key(skin_excess2(p, i, box)) : RealKey(0);
   disp2 = d2 > disp2 ? d2 : disp2;
 }
 
@@ -142,28 +143,41 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   return from_max_key(disp2);
 }
 
-Real second_displacement2(ParticleView p, Box box, Real first) {
+Real skin_overrun(ParticleView p, Box box, const Real* give) {
   const Index n = p.n;
-  Real below = 0;
-  Index at = 0;
-  DRYDEM_FOR_REDUCE((reduction(max : below) reduction(+ : at)), (below, at), firstprivate(p, box, first))
+  Real first = -std::numeric_limits<Real>::infinity();
+  DRYDEM_FOR_REDUCE((reduction(max : first)), (first), firstprivate(p, box, give))
   for (Index i = 0; i < n; ++i) {
-    const Real d2 = displacement2(p, i, box);
-    if (d2 >= first) at += 1;
-    else below = d2 > below ? d2 : below;
+    const Real e = std::sqrt(displacement2(p, i, box)) - p.hs[i] + (give != nullptr ? give[i] : Real(0));
+    first = e > first ? e : first;
   }
-  return at >= 2 ? first : below;
+  Real below = -std::numeric_limits<Real>::infinity();
+  Index at = 0;
+  DRYDEM_FOR_REDUCE((reduction(max : below) reduction(+ : at)), (below, at), firstprivate(p, box, give, first))
+  for (Index i = 0; i < n; ++i) {
+    const Real e = std::sqrt(displacement2(p, i, box)) - p.hs[i] + (give != nullptr ? give[i] : Real(0));
+    if (e >= first) at += 1;
+    else below = e > below ? e : below;
+  }
+  return first + (at >= 2 ? first : below);
 }
 
-Real max_displacement2(ParticleView p, Box box) {
+Real set_half_skins(ParticleView p, Box box, Real lo, Real hi, Real factor) {
   const Index n = p.n;
   Real top = 0;
-  DRYDEM_FOR_REDUCE((reduction(max : top)), (top), firstprivate(p, box))
+  DRYDEM_FOR_REDUCE((reduction(max : top)), (top), firstprivate(p, box, lo, hi, factor))
   for (Index i = 0; i < n; ++i) {
-    const Real d2 = displacement2(p, i, box);
-    top = d2 > top ? d2 : top;
+    const Real want = factor * std::sqrt(displacement2(p, i, box));
+    const Real h = want > hi ? hi : (want > lo ? want : lo);
+    p.hs[i] = h;
+    top = h > top ? h : top;
   }
   return top;
+}
+
+void widen_half_skins(const Real* hs, Real* out, Real margin, Index n) {
+  DRYDEM_FOR(firstprivate(hs, out, margin))
+  for (Index i = 0; i < n; ++i) out[i] = hs[i] + margin;
 }
 
 KickOut kick(Features f, ParticleView p, StepParams s) {

@@ -84,7 +84,9 @@ void gather_index(const Index* src, Index* dst, const Index* perm, Index n);
 void gather_pid(const ParticleId* src, ParticleId* dst, const Index* perm, Index n);
 
 // neighbor_build: particles already reordered by cell. Stores x0 for the skin check.
-// nl.half keeps only neighbours of larger index.
+// nl.half keeps only neighbours of larger index. A pair is listed within its reach plus
+// hs_i + hs_j, the particles' half skins (p.hs: set_half_skins, or an outer list's); `skin`, the
+// largest skin, is the margin below extra_above that the extra reach takes.
 // Returns the largest neighbour count (> max_nb means overflow: grow and rebuild).
 // A pair gets the bridges' and bonds' extra reach only where its higher particle lies within a
 // skin of extra_above or above it: below, both stay wet until the front passes extra_above
@@ -97,8 +99,6 @@ Index neighbor_build(ParticleView p, CellListView cl, Box box, NeighborView nl, 
 // build, and the outer build's extra_above lies at or below this one's). Stores x0.
 Index neighbor_filter(ParticleView p, NeighborView outer, Box box, NeighborView nl, Real skin, Real extra_cut,
                       Real extra_above);
-// The largest squared displacement since x0 (free particles and constituents alike).
-Real max_displacement2(ParticleView p, Box box);
 // Lowest and highest particle centre (the z extent of the cell grid).
 void z_range(ParticleView p, Real* lo, Real* hi);
 // A list's contact history packed to the slots that carry some (a spring or a flag bit), in
@@ -165,8 +165,9 @@ PairOut pair_forces(Features f, ParticleView p, NeighborView nl, Box box, Contac
                     StepParams s, HalfBuffers* half_buffers = nullptr);
 
 // integrate: velocity Verlet. kick_drift does the first half kick and the drift (wrapping
-// into the periodic box) and returns the largest squared displacement since the last
-// neighbour build; kick does the second half kick and the reductions the host needs.
+// into the periodic box) and returns the largest max(0, u_i^2 - hs_i^2) of its free particles
+// (u_i: the displacement since the last neighbour build, hs_i: the half skin), positive once
+// one passed its half skin; kick does the second half kick and the reductions the host needs.
 struct KickOut {
   Real a_max = 0;     // max |F/m + g| (drag excluded, it is integrated exactly), m/s^2
   Real v_max = 0;     // m/s
@@ -176,11 +177,20 @@ struct KickOut {
 // kick_drift also writes u, the velocity predicted to the end of the step, for the damping.
 Real kick_drift(Features f, ParticleView p, Box box, StepParams s);
 KickOut kick(Features f, ParticleView p, StepParams s);
-// The second largest squared displacement since the last neighbour build (every particle,
-// constituents too), given the largest, `first`: the largest below it, or `first` itself where
-// two or more particles moved that far. A pair's distance changed by at most the sum of the two
-// largest displacements, so the list holds while their square roots add up to the skin.
-Real second_displacement2(ParticleView p, Box box, Real first);
+// With each particle's excess e_i = |x_i - x0_i| - p.hs[i] (+ give[i] where give is not null):
+// the sum of the two largest, e_1 + e_2 (-inf for one particle). A pair listed within
+// reach + hs_i + hs_j changed its distance by at most the sum of its two displacements, so the
+// list holds while this is at most 0. kick_drift and place_constituents give the largest
+// max(0, |x_i - x0_i|^2 - hs_i^2), so a step where none passed its half skin needs no pass.
+// The outer list's test (Engine::rebuild): x0 its build's positions, hs its half skins and give
+// the new half skins.
+Real skin_overrun(ParticleView p, Box box, const Real* give = nullptr);
+// Each particle's half skin for the next build, p.hs: factor |x_i - x0_i| (its displacement
+// since the last build, scaled to the span the next list should last), within [lo, hi]; returns
+// the largest. Before the build that writes x0.
+Real set_half_skins(ParticleView p, Box box, Real lo, Real hi, Real factor);
+// out[i] = hs[i] + margin: the outer list's half skins.
+void widen_half_skins(const Real* hs, Real* out, Real margin, Index n);
 // u = v for every particle: forces evaluated outside a step (dt = 0) see the velocity itself.
 void predict_current(ParticleView p);
 
@@ -194,7 +204,7 @@ void body_kick_drift(Features f, BodyView b, Box box, StepParams s);
 KickOut body_kick(Features f, BodyView b, StepParams s);
 // Constituent positions, velocities and angular velocities from the body poses, and u, the
 // constituent velocity predicted to the end of the step from the bodies' forces and torques
-// (s.dt = 0: u = v); returns the largest squared displacement since the last neighbour build.
+// (s.dt = 0: u = v); returns kick_drift's measure, max(0, u_i^2 - hs_i^2), of the constituents.
 Real place_constituents(Features f, ParticleView p, BodyView b, Box box, StepParams s);
 
 }  // namespace drydem

@@ -22,15 +22,15 @@ inline bool offset_used(Index off, Index ncell) {
 // A cell coordinate one past either end of a periodic dimension, wrapped: no division.
 inline Index wrap_cell(Index c, Index ncell) { return c < 0 ? c + ncell : (c >= ncell ? c - ncell : c); }
 
-// A candidate j's squared distance from i (at xi, yi, zi, radius Ri) and its three reaches:
-// touching below sum = R_i + R_j, in a bridge's or bond's reach below `reach` (extra_cut added
-// only where the higher of the two lies within a skin of extra_above or above), listed below
-// rc = reach + skin.
+// A candidate j's squared distance from i (at xi, yi, zi, radius Ri, half skin hsi) and its
+// three reaches: touching below sum = R_i + R_j, in a bridge's or bond's reach below `reach`
+// (extra_cut added only where the higher of the two lies within `skin`, the largest skin, of
+// extra_above or above), listed below rc = reach + hs_i + hs_j, the two half skins (p.hs).
 struct Candidate {
   Real d2, sum, reach, rc;
 };
-DRYDEM_INLINE Candidate candidate(const ParticleView& p, const Box& box, Real xi, Real yi, Real zi, Real Ri, Index j,
-                                  Real skin, Real extra_cut, Real extra_above) {
+DRYDEM_INLINE Candidate candidate(const ParticleView& p, const Box& box, Real xi, Real yi, Real zi, Real Ri, Real hsi,
+                                  Index j, Real skin, Real extra_cut, Real extra_above) {
   const Real dx = min_image(xi - p.x[j], box.lx, box.periodic_x);
   const Real dy = min_image(yi - p.y[j], box.ly, box.periodic_y);
   const Real dz = zi - p.z[j];
@@ -38,7 +38,7 @@ DRYDEM_INLINE Candidate candidate(const ParticleView& p, const Box& box, Real xi
   Candidate q;
   q.sum = Ri + p.radius[j];
   q.reach = q.sum + (ztop + skin >= extra_above ? extra_cut : Real(0));
-  q.rc = q.reach + skin;
+  q.rc = q.reach + hsi + p.hs[j];
   q.d2 = dx * dx + dy * dy + dz * dz;
   return q;
 }
@@ -51,7 +51,7 @@ DRYDEM_INLINE Candidate candidate(const ParticleView& p, const Box& box, Real xi
 DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
                               const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, Index i,
                               Index first, Index stride) {
-  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i], hsi = p.hs[i];
   const BodyId bi = p.body[i];
   p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
   Index cx, cy, cz;
@@ -74,7 +74,7 @@ DRYDEM_INLINE Index build_row(const ParticleView& p, const CellGrid& g, const In
         for (Index j = nl.half && j0 <= i ? i + 1 : j0; j < j1; ++j) {
           if (j == i) continue;
           if (bi >= 0 && p.body[j] == bi) continue;   // one rigid body: never a pair
-          const Candidate q = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
+          const Candidate q = candidate(p, box, xi, yi, zi, Ri, hsi, j, skin, extra_cut, extra_above);
           // Every candidate is written to the next slot, which advances only past one in
           // reach: no branch on a test that passes for about one candidate in four (the
           // branch on a free slot is taken until an overflow, which the host answers by
@@ -178,7 +178,7 @@ int run_axis(const CellGrid& g) {
 DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Index* cell_start, const Box& box,
                              const NeighborView& nl, Real skin, Real extra_cut, Real extra_above, int f, Index i,
                              Index first, Index* group, Index* tmp) {
-  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i], hsi = p.hs[i];
   const BodyId bi = p.body[i];
   p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
   Index cc[3];
@@ -204,7 +204,7 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
 #pragma omp simd
               for (Index q = 0; q < m; ++q) {
                 const Index j = c0 + q;
-                const Candidate cj = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
+                const Candidate cj = candidate(p, box, xi, yi, zi, Ri, hsi, j, skin, extra_cut, extra_above);
                 // Not i itself, nor a particle of i's rigid body: never a pair.
                 code[q] = group_of(cj, j == i || (bi >= 0 && p.body[j] == bi));
               }
@@ -220,7 +220,7 @@ DRYDEM_INLINE Index host_row(const ParticleView& p, const CellGrid& g, const Ind
 DRYDEM_INLINE Index filter_row(const ParticleView& p, const NeighborView& outer, const Box& box, const NeighborView& nl,
                                Real skin, Real extra_cut, Real extra_above, Index i, Index first, Index* group,
                                Index* tmp) {
-  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+  const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i], hsi = p.hs[i];
   p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
   const Index oc = listed(outer, i), o0 = outer.row[i];
   const Index* on = outer.nbr + o0;
@@ -231,7 +231,7 @@ DRYDEM_INLINE Index filter_row(const ParticleView& p, const NeighborView& outer,
     Index code[kCandChunk];
 #pragma omp simd
     for (Index q = 0; q < m; ++q) {
-      const Candidate cj = candidate(p, box, xi, yi, zi, Ri, on[c0 + q], skin, extra_cut, extra_above);
+      const Candidate cj = candidate(p, box, xi, yi, zi, Ri, hsi, on[c0 + q], skin, extra_cut, extra_above);
       code[q] = group_of(cj, false);   // the outer list holds neither i nor its body's particles
     }
     list_chunk(nl, first, max_nb, code, m, [on, c0](Index q) { return on[c0 + q]; }, cnt, group);
@@ -287,13 +287,13 @@ Index neighbor_filter(ParticleView p, NeighborView outer, Box box, NeighborView 
   Index maxc = 0;
   DRYDEM_FOR_REDUCE((reduction(max : maxc)), (maxc), firstprivate(p, outer, box, nl, skin, extra_cut, extra_above))
   for (Index i = 0; i < n; ++i) {
-    const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i];
+    const Real xi = p.x[i], yi = p.y[i], zi = p.z[i], Ri = p.radius[i], hsi = p.hs[i];
     p.x0[i] = xi; p.y0[i] = yi; p.z0[i] = zi;
     const Index oc = listed(outer, i), max_nb = nl.max_nb;
     Index cnt = 0;
     for (Index k = 0; k < oc; ++k) {
       const Index j = outer.nbr[nb_slot(outer, i, k)];
-      const Candidate q = candidate(p, box, xi, yi, zi, Ri, j, skin, extra_cut, extra_above);
+      const Candidate q = candidate(p, box, xi, yi, zi, Ri, hsi, j, skin, extra_cut, extra_above);
       if (cnt < max_nb) nl.nbr[nb_slot(nl, i, cnt)] = j;
       cnt += Index(q.d2 < q.rc * q.rc);
     }

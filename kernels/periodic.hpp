@@ -30,4 +30,11 @@ DRYDEM_INLINE Real displacement2(const ParticleView& p, Index i, const Box& box)
   return dx * dx + dy * dy + dz * dz;
 }
 
+// How far particle i's squared displacement since the last build passed the square of its half
+// skin (p.hs): positive once it moved farther than half its skin.
+DRYDEM_INLINE Real skin_excess2(const ParticleView& p, Index i, const Box& box) {
+  const Real h = p.hs[i];
+  return displacement2(p, i, box) - h * h;
+}
+
 }  // namespace drydem

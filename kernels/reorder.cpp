@@ -26,7 +26,7 @@ template <class F>
 void ParticleStore::for_each_real(F&& f) {
   DeviceArray<Real>* all[] = {&x,  &y,  &z,      &vx,       &vy,          &vz,  &wx, &wy, &wz,
                               &fx, &fy, &fz,     &tx,       &ty,          &tz,  &roll,
-                              &radius,  &inv_mass, &inv_inertia, &x0, &y0, &z0,
+                              &radius,  &inv_mass, &inv_inertia, &x0, &y0, &z0, &hs,
                               &wzx, &wzy, &wzz, &ox, &oy, &oz};
   for (auto* a : all) f(*a);
 }
@@ -51,6 +51,7 @@ ParticleView ParticleStore::view() const {
   v.roll = roll.device();
   v.radius = radius.device(); v.inv_mass = inv_mass.device(); v.inv_inertia = inv_inertia.device();
   v.x0 = x0.device(); v.y0 = y0.device(); v.z0 = z0.device();
+  v.hs = hs.device();
   v.wzx = wzx.device(); v.wzy = wzy.device(); v.wzz = wzz.device();
   v.ox = ox.device(); v.oy = oy.device(); v.oz = oz.device();
   v.id = id.device();

@@ -164,8 +164,8 @@ DRYDEM_INLINE BodyMotion body_motion(const BodyView& b, Index k, const StepParam
   return m;
 }
 
-// Constituent i of body k placed by the body's pose and motion; returns its displacement^2
-// since the last build.
+// Constituent i of body k placed by the body's pose and motion; returns how far its squared
+// displacement since the last build passed its half skin's square (skin_excess2).
 DRYDEM_INLINE Real place_one(const ParticleView& p, const BodyView& b, Index i, BodyId k, const BodyMotion& m,
                              const Box& box) {
   const Quat q = body_q(b, k);
@@ -182,7 +182,7 @@ DRYDEM_INLINE Real place_one(const ParticleView& p, const BodyView& b, Index i, 
   // (the rolling stop left out: it acts on the spin, which the damping does not see).
   const Vec3 u = m.vu + cross(m.wu, d);
   p.ux[i] = u.x; p.uy[i] = u.y; p.uz[i] = u.z;
-  return displacement2(p, i, box);
+  return skin_excess2(p, i, box);
 }
 
 }  // namespace

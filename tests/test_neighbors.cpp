@@ -40,17 +40,17 @@ std::set<Pair> listed_pairs(Engine& e) {
   return out;
 }
 
-// Every pair within R_i + R_j + extra + skin of the positions at the last build (at_build), or
-// within R_i + R_j + extra of the current positions, the pairs the forces need now. With a
-// front, only a pair whose higher particle lies above it (dried) has the extra reach.
+// Every pair within R_i + R_j + extra + hs_i + hs_j (the particles' half skins at the last
+// build) of the positions at that build (at_build), or within R_i + R_j + extra of the current
+// positions, the pairs the forces need now. With a front, only a pair whose higher particle lies
+// above it (dried) has the extra reach.
 std::set<Pair> brute_force(Engine& e, bool at_build = true, double front = -1e30) {
   auto& st = e.store();
   auto& px = at_build ? st.x0 : st.x;
   auto& py = at_build ? st.y0 : st.y;
   auto& pz = at_build ? st.z0 : st.z;
-  px.pull(); py.pull(); pz.pull(); st.radius.pull(); st.id.pull();
+  px.pull(); py.pull(); pz.pull(); st.radius.pull(); st.id.pull(); st.hs.pull();
   const Config& c = e.config();
-  const double skin = at_build ? c.neighbor.skin : 0.0;
   std::set<Pair> out;
   const Index n = e.size();
   for (Index i = 0; i < n; ++i)
@@ -60,6 +60,7 @@ std::set<Pair> brute_force(Engine& e, bool at_build = true, double front = -1e30
       const double dy = min_image(double(py[i]) - py[j], c.box.ly, c.box.periodic);
       const double dz = double(pz[i]) - pz[j];
       const bool dried = std::max(double(pz[i]), double(pz[j])) > front;
+      const double skin = at_build ? double(st.hs[i]) + st.hs[j] : 0.0;
       const double rc = double(st.radius[i]) + st.radius[j] + (dried ? e.cutoff_extra() : 0.0) + skin;
       if (dx * dx + dy * dy + dz * dz < rc * rc) out.insert({st.id[i], st.id[j]});
     }
@@ -290,6 +291,89 @@ TEST(NeighborList, ARebuildWaitsUntilTheTwoLargestDisplacementsCloseTheSkin) {
   }
 }
 
+// A particle's half skin at a build is what it would move in neighbor.skin_steps steps at the
+// rate it moved since the last build, within [skin, skin_max_ratio skin] / 2, and the list holds
+// while the two largest excesses of a displacement over its particle's half skin add up to at
+// most 0. Three particles far apart, at 100 m/s (capped: half skin 3e-8 m), 30 m/s (1.2e-8 m)
+// and at rest (1e-8 m, half the skin), dt 1e-11 s: the first list gives every particle half
+// the skin and holds for 15 steps (1.3e-9 m a step against 2e-8 m); the next holds for 32
+// (against 4.2e-8 m). One skin for all: every 15 steps.
+TEST(NeighborList, AFastParticlesSkinGrowsWithItsSpeedAndTheListOutlastsIt) {
+  for (const double ratio : {3.0, 1.0}) {
+    Config c = bare();   // skin 2e-8 m, dt 1e-11 s
+    c.neighbor.skin_max_ratio = ratio;
+    Scene s;
+    add(s, 0, 0, 0, 100);
+    add(s, 0, 5e-6, 0, 0, 30);
+    add(s, 0, 0, 5e-6);
+    Engine e(c, s);
+    const long long r0 = e.rebuilds();
+    const auto step_to = [&](int k) {
+      while (e.steps() < k) e.step();
+    };
+    step_to(15);
+    EXPECT_EQ(e.rebuilds(), r0) << ratio;
+    step_to(16);
+    ASSERT_EQ(e.rebuilds(), r0 + 1) << ratio;
+    auto& st = e.store();
+    st.hs.pull(); st.id.pull();
+    std::map<std::int64_t, double> hs;
+    for (Index i = 0; i < e.size(); ++i) hs[st.id[i]] = st.hs[i];
+    const double big = ratio > 1 ? 3e-8 : 1e-8, mid = ratio > 1 ? 1.2e-8 : 1e-8;
+    EXPECT_NEAR(hs[0], big, 1e-20) << ratio;
+    EXPECT_NEAR(hs[1], mid, 1e-20) << ratio;
+    EXPECT_EQ(hs[2], 1e-8) << ratio;
+    const int next = ratio > 1 ? 16 + 33 : 16 + 16;
+    step_to(next - 1);
+    EXPECT_EQ(e.rebuilds(), r0 + 1) << ratio << ": rebuilt before the skins were closed";
+    step_to(next);
+    EXPECT_EQ(e.rebuilds(), r0 + 2) << ratio << ": not rebuilt once the skins were closed";
+  }
+}
+
+// Where a few particles are fast and the rest slow, the fast ones' wider skins let the list
+// last several times longer, with every pair in reach listed at every step and every rebuild
+// listing the brute force's pairs (each within reach + hs_i + hs_j of the build).
+TEST(NeighborList, FastParticlesWiderSkinsRebuildLessAndListEveryPairInReach) {
+  std::map<double, long long> rebuilds;
+  for (const double ratio : {1.0, 4.0}) {
+    Config c = packing_config(true, 4e-6, 4e-6);
+    c.material.friction = 0;
+    c.material.contact_viscosity = 0;
+    c.material.density = 4e9;   // heavy: each keeps its speed
+    c.neighbor.skin = 2e-8;
+    c.neighbor.skin_max_ratio = ratio;
+    c.time.dt = 1e-10;
+    Scene s = random_packing(300, 4e-6, 4e-6, 4e-6, 11, 0.2e-6, 0.3e-6, 0.4);
+    for (std::size_t i = 0; i < s.size(); i += 20) {   // 15 fast ones, 20 m/s along each axis
+      s.vx[i] = 20; s.vy[i] = -20; s.vz[i] = 20;
+    }
+    Engine e(c, s);
+    const long long r0 = e.rebuilds();
+    long long seen = r0, compared = 0, checked = 0;
+    for (int step = 0; step < 200; ++step) {
+      e.step();
+      const std::set<Pair> listed = listed_pairs(e);
+      if (e.rebuilds() != seen) {
+        seen = e.rebuilds();
+        ++compared;
+        ASSERT_NO_FATAL_FAILURE(expect_same(listed, brute_force(e))) << ratio << ", step " << step;
+      }
+      for (const Pair& p : brute_force(e, false)) {
+        ++checked;
+        ASSERT_TRUE(listed.count(p)) << ratio << ", step " << step << ": pair " << p.first << "-" << p.second
+                                     << " in reach but not listed";
+      }
+    }
+    rebuilds[ratio] = e.rebuilds() - r0;
+    EXPECT_GT(compared, 5) << ratio;
+    EXPECT_GT(checked, 10000) << ratio;
+  }
+  // Two fast ones closing at 2 x 3.5e-9 m a step: one skin lasts 3 steps, four 11.
+  EXPECT_GT(rebuilds[1.0], 50);
+  EXPECT_LT(3 * rebuilds[4.0], rebuilds[1.0]);
+}
+
 // At every step, every pair within reach of the current positions is in the list, with pairs
 // approaching each other fast enough to close the skin between two steps' checks.
 TEST(NeighborList, EveryPairInReachIsListedAtEveryStep) {
@@ -358,6 +442,7 @@ TEST(NeighborList, TwoLevelRebuildsListThePairsTheCellsWouldAtEveryRebuild) {
 TEST(NeighborList, TwoLevelRebuildsKeepTheBridgeReachWhereAPairCanDry) {
   Config c = drying_packing_config(5e-9);   // rebuilt every few steps at speeds up to 2 m/s
   c.neighbor.outer_ratio = 40;              // an outer list that outlasts the front's fall by its margin
+  c.neighbor.skin_max_ratio = 1;            // one skin: the rebuilds' count is the front's and the skin's
   Engine e(c, random_packing(300, 4e-6, 4e-6, 12e-6, 9, 0.2e-6, 0.3e-6, 4.0));
   ASSERT_GT(e.cutoff_extra(), 0);
   long long checked = 0, left_out = 0;
@@ -414,6 +499,7 @@ TEST(NeighborList, TwoLevelRebuildsBackOffWhereTheOuterListRunsOutAtOnce) {
   Config c = packing_config(true, 5e-6, 5e-6);
   c.neighbor.skin = 5e-9;
   c.neighbor.outer_ratio = 1.5;
+  c.neighbor.skin_max_ratio = 1;   // one skin, which the particles close every other step or so
   Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
   long long seen = e.rebuilds();
   for (int step = 0; step < 300; ++step) {

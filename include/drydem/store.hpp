@@ -22,6 +22,7 @@ struct ParticleView {
   Real *inv_mass;           // 1/kg
   Real *inv_inertia;        // 1/(kg m^2), sphere: 1 / (2/5 m R^2)
   Real *x0, *y0, *z0;       // positions at the last neighbour build
+  Real *hs;                 // half the particle's skin at that build, m (null: a uniform skin)
   Real *wzx, *wzy, *wzz;    // tangential spring against the plate, m
   Real *ox, *oy, *oz;       // body-frame offset from the body's centre of mass (constituents), m
   ParticleId* id;           // original id, unchanged by reorders
@@ -44,7 +45,7 @@ class ParticleStore {
   std::vector<DeviceArray<Real>*> real_fields();
 
   DeviceArray<Real> x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz, roll;
-  DeviceArray<Real> radius, inv_mass, inv_inertia, x0, y0, z0, wzx, wzy, wzz, ox, oy, oz;
+  DeviceArray<Real> radius, inv_mass, inv_inertia, x0, y0, z0, hs, wzx, wzy, wzz, ox, oy, oz;
   // The predicted velocity: rewritten before every use, so not part of a checkpoint
   // (real_fields), but reordered with the rest.
   DeviceArray<Real> ux, uy, uz;

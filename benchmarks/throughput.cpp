@@ -336,8 +336,9 @@ json run_workload(const Workload& w, const std::string& data, int steps, int war
     // the speed where the arrays do not fit in the cache (a GPU, a million particles).
     const double R = sizeof(drydem::Real), B = sizeof(drydem::BodyId);
     const double roll = f.rolling ? 1 : 0, drag = f.drag ? 2 : 0;
-    // kick_drift: reads m^-1, f, v, I^-1, w, t, (roll), (z and R for drag), x, x0; writes v, u, w, x.
-    const double drift = B + (20 + roll + drag) * R + 12 * R;
+    // kick_drift: reads m^-1, f, v, I^-1, w, t, (roll), (z and R for drag), x, x0, the half skin;
+    // writes v, u, w, x.
+    const double drift = B + (21 + roll + drag) * R + 12 * R;
     // pair_forces, own side: reads x, v, u, w, R, m^-1, body; writes f, t, (roll); the plate's spring.
     const double pairs = B + 14 * R + (6 + roll) * R + (f.wall && f.friction ? 6 * R : 0);
     // kick: reads body, m^-1, f, v, I^-1, w, t, (roll), x (the finiteness check); writes v, w.

@@ -7,6 +7,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <string>
 #include "cell_list.hpp"
 #include "checkpoint.hpp"
 #include "test_util.hpp"
@@ -106,6 +107,27 @@ void expect_same_bits(const Snapshot& a, const Snapshot& b, int step, std::int64
     for (const auto f : {&Snapshot::x, &Snapshot::y, &Snapshot::z, &Snapshot::vx, &Snapshot::vy, &Snapshot::vz,
                          &Snapshot::wx, &Snapshot::wy, &Snapshot::wz, &Snapshot::fx, &Snapshot::fy, &Snapshot::fz})
       ASSERT_EQ((a.*f)[i], (b.*f)[i]) << "step " << step << ", particle " << a.id[i];
+  }
+}
+
+// Steps e `steps` times: after each rebuild its list holds exactly the brute force's pairs
+// (`compared` counts those rebuilds), and after every step every pair in reach of the current
+// positions is listed (`checked` counts them). Call it through ASSERT_NO_FATAL_FAILURE.
+void step_checking_lists(Engine& e, int steps, const std::string& what, long long& compared, long long& checked) {
+  long long seen = e.rebuilds();
+  for (int step = 0; step < steps; ++step) {
+    e.step();
+    const std::set<Pair> listed = listed_pairs(e);
+    if (e.rebuilds() != seen) {
+      seen = e.rebuilds();
+      ++compared;
+      ASSERT_NO_FATAL_FAILURE(expect_same(listed, brute_force(e))) << what << ", step " << step;
+    }
+    for (const Pair& p : brute_force(e, false)) {
+      ++checked;
+      ASSERT_TRUE(listed.count(p)) << what << ", step " << step << ": pair " << p.first << "-" << p.second
+                                   << " in reach but not listed";
+    }
   }
 }
 
@@ -350,21 +372,8 @@ TEST(NeighborList, FastParticlesWiderSkinsRebuildLessAndListEveryPairInReach) {
     }
     Engine e(c, s);
     const long long r0 = e.rebuilds();
-    long long seen = r0, compared = 0, checked = 0;
-    for (int step = 0; step < 200; ++step) {
-      e.step();
-      const std::set<Pair> listed = listed_pairs(e);
-      if (e.rebuilds() != seen) {
-        seen = e.rebuilds();
-        ++compared;
-        ASSERT_NO_FATAL_FAILURE(expect_same(listed, brute_force(e))) << ratio << ", step " << step;
-      }
-      for (const Pair& p : brute_force(e, false)) {
-        ++checked;
-        ASSERT_TRUE(listed.count(p)) << ratio << ", step " << step << ": pair " << p.first << "-" << p.second
-                                     << " in reach but not listed";
-      }
-    }
+    long long compared = 0, checked = 0;
+    ASSERT_NO_FATAL_FAILURE(step_checking_lists(e, 200, "ratio " + std::to_string(ratio), compared, checked));
     rebuilds[ratio] = e.rebuilds() - r0;
     EXPECT_GT(compared, 5) << ratio;
     EXPECT_GT(checked, 10000) << ratio;
@@ -411,21 +420,8 @@ TEST(NeighborList, TwoLevelRebuildsListThePairsTheCellsWouldAtEveryRebuild) {
     c.neighbor.skin = 5e-9;   // rebuilt every few steps
     c.neighbor.list = kind;
     Engine e(c, random_packing(400, 5e-6, 5e-6, 4e-6, 4, 0.2e-6, 0.3e-6, 2.0));
-    long long seen = e.rebuilds(), compared = 0, checked = 0;
-    for (int step = 0; step < 300; ++step) {
-      e.step();
-      const std::set<Pair> listed = listed_pairs(e);
-      if (e.rebuilds() != seen) {
-        seen = e.rebuilds();
-        ++compared;
-        ASSERT_NO_FATAL_FAILURE(expect_same(listed, brute_force(e))) << kind << ", step " << step;
-      }
-      for (const Pair& p : brute_force(e, false)) {
-        ++checked;
-        ASSERT_TRUE(listed.count(p)) << kind << ", step " << step << ": pair " << p.first << "-" << p.second
-                                     << " in reach but not listed";
-      }
-    }
+    long long compared = 0, checked = 0;
+    ASSERT_NO_FATAL_FAILURE(step_checking_lists(e, 300, kind, compared, checked));
     EXPECT_TRUE(e.two_level()) << kind;
     EXPECT_GE(e.cell_searches(), 4) << kind;                    // the outer list was outrun
     EXPECT_GT(e.rebuilds() - e.cell_searches(), 20) << kind;    // and filtered in between

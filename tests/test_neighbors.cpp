@@ -342,9 +342,11 @@ TEST(NeighborList, AFastParticlesSkinGrowsWithItsSpeedAndTheListOutlastsIt) {
     std::map<std::int64_t, double> hs;
     for (Index i = 0; i < e.size(); ++i) hs[st.id[i]] = st.hs[i];
     const double big = ratio > 1 ? 3e-8 : 1e-8, mid = ratio > 1 ? 1.2e-8 : 1e-8;
-    EXPECT_NEAR(hs[0], big, 1e-20) << ratio;
-    EXPECT_NEAR(hs[1], mid, 1e-20) << ratio;
-    EXPECT_EQ(hs[2], 1e-8) << ratio;
+    // A displacement of nanometres at micrometres from the origin: float keeps 4 digits of it.
+    const double tol = sizeof(Real) == 8 ? 1e-12 : 1e-3;
+    EXPECT_NEAR(hs[0], big, tol * big) << ratio;
+    EXPECT_NEAR(hs[1], mid, tol * mid) << ratio;
+    EXPECT_EQ(hs[2], double(Real(0.5) * Real(c.neighbor.skin))) << ratio;
     const int next = ratio > 1 ? 16 + 33 : 16 + 16;
     step_to(next - 1);
     EXPECT_EQ(e.rebuilds(), r0 + 1) << ratio << ": rebuilt before the skins were closed";

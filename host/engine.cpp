@@ -407,6 +407,15 @@ double Engine::half_skin_cap() const {
   return std::max(h, 0.5 * skin);
 }
 
+// The margin M = (outer_ratio - 1) skin / 2 the outer list adds to every half skin.
+double Engine::outer_margin() const {
+  const double skin = cfg_.neighbor.skin;
+  return 0.5 * (cfg_.neighbor.outer_ratio * skin - skin);
+}
+
+// The outer list's largest reach where no half skin exceeds hs_max.
+double Engine::outer_reach(double hs_max) const { return 2 * rmax_ + extra_cut_ + 2 * (hs_max + outer_margin()); }
+
 void Engine::rebuild() {
   const Index n = store_.size();
   const double skin = cfg_.neighbor.skin;
@@ -436,9 +445,8 @@ void Engine::rebuild() {
   // Where the outer lists run out within kMinServed rebuilds (particles that each step move
   // a good part of the outer skin), the rebuilds back off to one level for kFirstBackoff
   // rebuilds, doubling up to kMaxBackoff while they keep running out.
-  const double skin_out = cfg_.neighbor.outer_ratio * skin;
-  const double margin = 0.5 * (skin_out - skin);
-  const double reach_out = 2 * rmax_ + extra_cut_ + 2 * (hs_max + margin);
+  const double margin = outer_margin();
+  const double reach_out = outer_reach(hs_max);
   bool two = outer_on_;   // this rebuild: two levels
   if (two && backoff_ > 0) {
     --backoff_;
@@ -527,7 +535,7 @@ void Engine::rebuild() {
 // skin exceeds the skin and a periodic box holds the outer reach twice.
 void Engine::engage_two_level() {
   const double skin = cfg_.neighbor.skin, skin_out = cfg_.neighbor.outer_ratio * skin;
-  const double reach_out = 2 * rmax_ + extra_cut_ + 2 * half_skin_cap() + skin_out - skin;
+  const double reach_out = outer_reach(half_skin_cap());
   if (!outer_on_ && skin_out > skin && last_rebuild_step_ >= 0 && steps_ - last_rebuild_step_ < kEngageSteps &&
       (!cfg_.box.periodic || (cfg_.box.lx >= 2 * reach_out && cfg_.box.ly >= 2 * reach_out)))
     outer_on_ = true;

@@ -175,8 +175,9 @@ class Engine {
   void check_derived(const Scene& sc);
   void update_members();
   void engage_two_level();
-  double build_time_ = -1;   // the time of the last neighbour build (-1: none yet)
   double half_skin_cap() const;   // the largest half skin a particle gets (rebuild)
+  double outer_margin() const;   // what the outer list adds to each half skin
+  double outer_reach(double hs_max) const;   // the outer list's largest reach, half skins up to hs_max
   void setup_bodies(const Scene& scene, Index first);
   // The constructor's steps, in order.
   Index count_particles(const Scene& sc) const;
@@ -208,6 +209,7 @@ class Engine {
   // that rebuilds rarely never holds it).
   NeighborList outer_;
   DeviceArray<Real> xo_, yo_, zo_, hso_;   // its build's positions and half skins
+  double build_time_ = -1;   // the time of the last neighbour build, inner or outer (-1: none yet)
   bool outer_on_ = false, outer_valid_ = false;
   double outer_above_ = -1e30;
   Index outer_need_ = 0;

@@ -143,19 +143,25 @@ Real kick_drift(Features f, ParticleView p, Box box, StepParams s) {
   return from_max_key(disp2);
 }
 
+// Particle i's excess of its displacement since x0 over its half skin, less give[i] where given
+// (skin_overrun).
+DRYDEM_INLINE Real skin_excess(const ParticleView& p, Index i, const Box& box, const Real* give) {
+  return std::sqrt(displacement2(p, i, box)) - p.hs[i] + (give != nullptr ? give[i] : Real(0));
+}
+
 Real skin_overrun(ParticleView p, Box box, const Real* give) {
   const Index n = p.n;
   Real first = -std::numeric_limits<Real>::infinity();
   DRYDEM_FOR_REDUCE((reduction(max : first)), (first), firstprivate(p, box, give))
   for (Index i = 0; i < n; ++i) {
-    const Real e = std::sqrt(displacement2(p, i, box)) - p.hs[i] + (give != nullptr ? give[i] : Real(0));
+    const Real e = skin_excess(p, i, box, give);
     first = e > first ? e : first;
   }
   Real below = -std::numeric_limits<Real>::infinity();
   Index at = 0;
   DRYDEM_FOR_REDUCE((reduction(max : below) reduction(+ : at)), (below, at), firstprivate(p, box, give, first))
   for (Index i = 0; i < n; ++i) {
-    const Real e = std::sqrt(displacement2(p, i, box)) - p.hs[i] + (give != nullptr ? give[i] : Real(0));
+    const Real e = skin_excess(p, i, box, give);
     if (e >= first) at += 1;
     else below = e > below ? e : below;
   }

@@ -22,7 +22,7 @@ struct ParticleView {
   Real *inv_mass;           // 1/kg
   Real *inv_inertia;        // 1/(kg m^2), sphere: 1 / (2/5 m R^2)
   Real *x0, *y0, *z0;       // positions at the last neighbour build
-  Real *hs;                 // half the particle's skin at that build, m (null: a uniform skin)
+  Real *hs;                 // half the particle's skin at that build, m (Engine::rebuild)
   Real *wzx, *wzy, *wzz;    // tangential spring against the plate, m
   Real *ox, *oy, *oz;       // body-frame offset from the body's centre of mass (constituents), m
   ParticleId* id;           // original id, unchanged by reorders

@@ -534,9 +534,8 @@ void Engine::rebuild() {
 // kEngageSteps of the one before (not at one the front or a caller asks for), where the outer
 // skin exceeds the skin and a periodic box holds the outer reach twice.
 void Engine::engage_two_level() {
-  const double skin = cfg_.neighbor.skin, skin_out = cfg_.neighbor.outer_ratio * skin;
   const double reach_out = outer_reach(half_skin_cap());
-  if (!outer_on_ && skin_out > skin && last_rebuild_step_ >= 0 && steps_ - last_rebuild_step_ < kEngageSteps &&
+  if (!outer_on_ && outer_margin() > 0 && last_rebuild_step_ >= 0 && steps_ - last_rebuild_step_ < kEngageSteps &&
       (!cfg_.box.periodic || (cfg_.box.lx >= 2 * reach_out && cfg_.box.ly >= 2 * reach_out)))
     outer_on_ = true;
   last_rebuild_step_ = steps_;

@@ -395,17 +395,10 @@ TEST(NeighborList, EveryPairInReachIsListedAtEveryStep) {
   c.time.dt = 1e-10;
   Engine e(c, random_packing(300, 4e-6, 4e-6, 4e-6, 9, 0.2e-6, 0.3e-6, 40.0));
   const long long r0 = e.rebuilds();
-  long long checked = 0;
-  for (int step = 0; step < 150; ++step) {
-    e.step();
-    const std::set<Pair> listed = listed_pairs(e);
-    for (const Pair& p : brute_force(e, false)) {
-      ++checked;
-      ASSERT_TRUE(listed.count(p)) << "step " << step << ": pair " << p.first << "-" << p.second
-                                   << " in reach but not listed";
-    }
-  }
+  long long compared = 0, checked = 0;
+  ASSERT_NO_FATAL_FAILURE(step_checking_lists(e, 150, "fast packing", compared, checked));
   EXPECT_GT(e.rebuilds(), r0 + 10);
+  EXPECT_GT(compared, 10);
   EXPECT_GT(checked, 1000);
 }
 
